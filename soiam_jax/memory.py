@@ -22,6 +22,7 @@ with the resolutions of DESIGN.md:
   step 10  delete nodes with <= 1 neighbour and et > et_max; with `density_guard` g > 0 a
            node with exactly one neighbour survives if M >= g*mean(M) (SOINN's density
            test; isolated nodes are always deleted). g = 0 is the paper's literal rule.
+           `cleanup_period` k > 1 runs step 10 only on every k-th input (SOINN's lambda).
   step 11  `finalize`: cap every cluster at node_limit nodes without splitting it.
   Eq. 12   T_i = max distance to i's neighbours, else min distance to any other live node
   Eq. 13   prototype = live node of a cluster nearest to the cluster's unweighted mean
@@ -67,11 +68,20 @@ class Params:
     density_guard: Any = 0.0  # step 10: SOINN's keep-if-M >= g*mean(M); 0 = literal paper
     literal_win_count: Any = False  # step 3: also count M_s1 += 1 when inserting
     idle_et: Any = False  # step 7: reset et of the winner (idle time, not age)
+    cleanup_period: Any = 1  # step 10 runs on every k-th input only (SOINN's lambda); 1 = paper
+
+    @classmethod
+    def soinn(cls, **overrides) -> "Params":
+        """The SOINN-family options together (density guard, clean-up every 50 inputs,
+        idle-time et): fewer noise clusters than the literal rules on the 2-D SOINN set
+        (README, "Behaviour on known data")."""
+        options = dict(age_max=50, et_max=50, density_guard=1.0, cleanup_period=50, idle_et=True)
+        return cls(**{**options, **overrides})
 
     def __post_init__(self):
         dtypes = dict(age_max=np.int32, et_max=np.int32, node_limit=np.int32,
                       neighbor_rate=np.float32, density_guard=np.float32,
-                      literal_win_count=np.bool_, idle_et=np.bool_)
+                      literal_win_count=np.bool_, idle_et=np.bool_, cleanup_period=np.int32)
         for name, dtype in dtypes.items():
             value = getattr(self, name)
             # Cast plain Python / NumPy values only: JAX rebuilds Params from tracers and
@@ -100,6 +110,7 @@ class MemoryState:
     sq_norm: Array  # [C] float, cache: ||W_i||^2
     degree: Array  # [C] int32, cache: number of neighbours of i
     neighbour_sum: Array  # [C] int32, cache: sum of the slot ids of i's neighbours
+    steps: Array  # [] int32, finite inputs seen (for `Params.cleanup_period`)
 
     @property
     def capacity(self) -> int:
@@ -140,6 +151,7 @@ def init(capacity: int = 256, dim: int = 576, dtype=jnp.float32) -> MemoryState:
         sq_norm=jnp.zeros((c,), dtype),
         degree=jnp.zeros((c,), jnp.int32),
         neighbour_sum=jnp.zeros((c,), jnp.int32),
+        steps=jnp.zeros((), jnp.int32),
     )
 
 
@@ -339,7 +351,9 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     nsum = (nsum + gained * s1).at[s1].add(jnp.sum(gained * slots).astype(jnp.int32))
 
     # Step 10: delete nodes with <= 1 neighbour whose effective time is over et_max.
-    candidate = learn & alive & (degree <= 1) & (et > params.et_max)
+    steps = state.steps + finite.astype(jnp.int32)
+    cleanup = learn & (steps % jnp.maximum(params.cleanup_period, 1) == 0)
+    candidate = cleanup & alive & (degree <= 1) & (et > params.et_max)
     mean_wins = jnp.sum(jnp.where(alive, wins, 0)) / jnp.maximum(jnp.sum(alive), 1)
     guarded = (params.density_guard > 0) & (degree == 1) & (wins >= params.density_guard * mean_wins)
     delete = candidate & ~guarded
@@ -353,7 +367,7 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     nsum = nsum.at[other].add(-slots, mode="drop")
 
     new_state = MemoryState(weights=w, alive=alive, wins=wins, et=et, edge_age=edge_age,
-                            sq_norm=sq_norm, degree=degree, neighbour_sum=nsum)
+                            sq_norm=sq_norm, degree=degree, neighbour_sum=nsum, steps=steps)
     has_winner = finite & ~bootstrap
     info = StepInfo(
         inserted=insert,

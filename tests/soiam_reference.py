@@ -13,11 +13,13 @@ import numpy as np
 
 class ReferenceSOIAM:
     def __init__(self, capacity, dim, age_max=50, et_max=100, neighbor_rate=100.0,
-                 density_guard=0.0, literal_win_count=False, idle_et=False):
+                 density_guard=0.0, literal_win_count=False, idle_et=False, cleanup_period=1):
         self.capacity, self.dim = capacity, dim
         self.age_max, self.et_max = age_max, et_max
         self.neighbor_rate, self.density_guard = neighbor_rate, density_guard
         self.literal_win_count, self.idle_et = literal_win_count, idle_et
+        self.cleanup_period = cleanup_period
+        self.inputs = 0  # finite inputs seen
         self.W = np.zeros((capacity, dim))
         self.alive = [False] * capacity
         self.M = [0] * capacity
@@ -60,6 +62,7 @@ class ReferenceSOIAM:
         x = np.asarray(x, float)
         if not np.all(np.isfinite(x)):
             return "rejected"
+        self.inputs += 1
         nodes = self.nodes()
         if len(nodes) < 2:  # step 1
             self.insert(x)
@@ -95,7 +98,9 @@ class ReferenceSOIAM:
         for j in self.neighbours(s1):  # step 9
             if self.edges[frozenset((s1, j))] > self.age_max:
                 del self.edges[frozenset((s1, j))]
-        # Step 10: nodes with <= 1 neighbour and et over the limit.
+        # Step 10: nodes with <= 1 neighbour and et over the limit (every k-th input).
+        if self.inputs % self.cleanup_period != 0:
+            return "overflow" if needs_node else "learned"
         alive = self.nodes()
         mean_m = sum(self.M[i] for i in alive) / len(alive)
         degree = {i: 0 for i in alive}

@@ -22,6 +22,7 @@ PARAM_SETTINGS = [
     dict(age_max=8, et_max=30),  # aggressive pruning: many deletions
     dict(age_max=30, et_max=60, density_guard=0.5),
     dict(age_max=20, et_max=40, literal_win_count=True, idle_et=True, neighbor_rate=10.0),
+    dict(age_max=25, et_max=50, density_guard=1.0, cleanup_period=20),
 ]
 
 
