@@ -19,6 +19,8 @@ from soiam_jax.memory import (
     step,
 )
 
+from soiam_jax import evaluation, plot, toydata  # noqa: E402  (light: no heavy imports)
+
 __version__ = "0.1.0"
 
 __all__ = [
