@@ -201,59 +201,52 @@ def _chunk_sq_dist(weights: Array, slots: Array, w: Array) -> Array:
     return jnp.where(slots < weights.shape[0], sq, jnp.inf)
 
 
-def _extreme_sq_dist(weights: Array, slots: Array, count: Array, w: Array):
-    """Max and min of ||W_j - w||^2 over the first `count` entries of `slots` (a read-only
-    loop: under vmap only its small carry is selected, never the weights)."""
-
-    def body(carry):
-        k, hi, lo = carry
-        sq = _chunk_sq_dist(weights, jax.lax.dynamic_slice(slots, (k,), (CHUNK,)), w)
-        return k + CHUNK, jnp.maximum(hi, jnp.max(jnp.where(jnp.isfinite(sq), sq, -jnp.inf))), jnp.minimum(lo, jnp.min(sq))
-
-    init_carry = (jnp.int32(0), jnp.array(-jnp.inf, weights.dtype), jnp.array(jnp.inf, weights.dtype))
-    _, hi, lo = jax.lax.while_loop(lambda carry: carry[0] < count, body, init_carry)
-    return hi, lo
-
-
-def _move_chunk(weights, sq_norm, slots, x, rate):
-    """Step 8 for one chunk of neighbours: W_t += rate * (x - W_t), refreshing ||W_t||^2."""
+def _write_chunk(weights, sq_norm, slots, x, rates):
+    """W_j += rate_j * (x - W_j) for one chunk of slots (rate 1 writes x itself), in place,
+    refreshing the cached squared norms. Out-of-range slots are padding."""
     rows = weights.at[slots].get(mode="fill", fill_value=0.0)
-    rows = rows + rate * (x - rows)
+    rows = jnp.where(rates[:, None] == 1.0, x, rows + rates[:, None] * (x - rows))
     weights = weights.at[slots].set(rows, mode="drop")
     sq_norm = sq_norm.at[slots].set(jnp.sum(jnp.square(rows), axis=-1), mode="drop")
     return weights, sq_norm
 
 
 @jax.custom_batching.custom_vmap
-def _move_neighbours(weights, sq_norm, slots, count, x, rate):
-    """Step 8 for the first `count` slots in `slots`, CHUNK rows at a time, in place."""
+def _write_rows(weights, sq_norm, slots, count, x, rates):
+    """Steps 4 and 8 as row writes: `_write_chunk` over the first `count` entries of
+    `slots` (padded with out-of-range slots), CHUNK rows at a time. The first chunk is
+    written unconditionally, later ones (more than CHUNK-1 neighbours) in a loop."""
+    weights, sq_norm = _write_chunk(weights, sq_norm, slots[:CHUNK], x, rates[:CHUNK])
 
     def body(carry):
         w, n, k = carry
-        w, n = _move_chunk(w, n, jax.lax.dynamic_slice(slots, (k,), (CHUNK,)), x, rate)
+        chunk = jax.lax.dynamic_slice(slots, (k,), (CHUNK,))
+        w, n = _write_chunk(w, n, chunk, x, jax.lax.dynamic_slice(rates, (k,), (CHUNK,)))
         return w, n, k + CHUNK
 
-    weights, sq_norm, _ = jax.lax.while_loop(lambda c: c[2] < count, body, (weights, sq_norm, jnp.int32(0)))
+    weights, sq_norm, _ = jax.lax.while_loop(lambda c: c[2] < count, body, (weights, sq_norm, jnp.int32(CHUNK)))
     return weights, sq_norm
 
 
-@_move_neighbours.def_vmap
-def _move_neighbours_batched(axis_size, in_batched, weights, sq_norm, slots, count, x, rate):
-    """Batched step 8: one loop over chunks for the whole batch, running until the memory
-    with the most neighbours is done. A vmapped while_loop would instead select between old
-    and new weights of every memory at every iteration, copying the whole batch."""
+@_write_rows.def_vmap
+def _write_rows_batched(axis_size, in_batched, weights, sq_norm, slots, count, x, rates):
+    """Batched `_write_rows`: one loop for the whole batch, until the memory with the most
+    rows is done. (A vmapped while_loop would select between the old and new weights of
+    every memory at every iteration, copying the whole batch.)"""
     args = [a if batched else jnp.broadcast_to(a, (axis_size,) + jnp.shape(a))
-            for a, batched in zip((weights, sq_norm, slots, count, x, rate), in_batched)]
-    weights, sq_norm, slots, count, x, rate = args
-    most = jnp.max(count)
+            for a, batched in zip((weights, sq_norm, slots, count, x, rates), in_batched)]
+    weights, sq_norm, slots, count, x, rates = args
+    chunk = jax.vmap(_write_chunk)
+    weights, sq_norm = chunk(weights, sq_norm, slots[:, :CHUNK], x, rates[:, :CHUNK])
 
     def body(carry):
         w, n, k = carry
-        chunk = jax.lax.dynamic_slice_in_dim(slots, k, CHUNK, axis=1)
-        w, n = jax.vmap(_move_chunk)(w, n, chunk, x, rate)
+        w, n = chunk(w, n, jax.lax.dynamic_slice_in_dim(slots, k, CHUNK, axis=1), x,
+                     jax.lax.dynamic_slice_in_dim(rates, k, CHUNK, axis=1))
         return w, n, k + CHUNK
 
-    weights, sq_norm, _ = jax.lax.while_loop(lambda c: c[2] < most, body, (weights, sq_norm, jnp.int32(0)))
+    most = jnp.max(count)
+    weights, sq_norm, _ = jax.lax.while_loop(lambda c: c[2] < most, body, (weights, sq_norm, jnp.int32(CHUNK)))
     return (weights, sq_norm), (True, True)
 
 
@@ -287,22 +280,18 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     sq12 = _chunk_sq_dist(w, jnp.stack([s1, s2]), x)
     sq1, sq2 = sq12[0], sq12[1]
 
-    # Eq. 12 for s1 and s2, decided exactly from few rows. With neighbours, T = the largest
-    # neighbour distance. Without, T = the nearest other node; only nodes j with
-    # ||x-W_j|| < 2||x-W_s|| can be nearer to W_s than x is (triangle inequality), so only
-    # they are checked: if none is, T >= ||x-W_s|| and the rule does not insert either way.
-    def threshold(s, sq_s):
+    # Eq. 12 for s1 and s2 from two more products W @ W_s (a loop over only the nearby
+    # rows would read less, but a loop that reads the weights makes XLA copy them).
+    def threshold(s):
+        pair = jnp.maximum(sq_norm + sq_norm[s] - 2.0 * (w @ w[s]), 0.0)
         nb = edge_age[s] >= 0
-        slack = 1e-3 * sq_s + 1e-5 * (sq_norm + xx)  # keeps the candidate set a superset
-        near = alive & (slots != s) & (approx <= 4.0 * sq_s + slack)
-        isolated = degree[s] == 0
-        members = jnp.where(isolated, near, nb)
-        hi, lo = _extreme_sq_dist(w, _compact(members), jnp.sum(members), w[s])
-        return jnp.where(isolated, lo, hi)
+        others = alive & (slots != s)
+        return jnp.where(degree[s] > 0, jnp.max(jnp.where(nb, pair, -jnp.inf)),
+                         jnp.min(jnp.where(others, pair, jnp.inf)))
 
     bootstrap = jnp.sum(alive) < 2
-    t1 = threshold(s1, sq1)
-    t2 = threshold(s2, sq2)
+    t1 = threshold(s1)
+    t2 = threshold(s2)
     needs_node = bootstrap | (sq1 > t1) | (sq2 > t2)
     free = jnp.argmin(alive).astype(jnp.int32)  # lowest free slot
     has_free = ~alive[free]
@@ -310,18 +299,16 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     overflow = finite & needs_node & ~has_free
     learn = finite & ~bootstrap & ~insert  # steps 5-10 (a full memory learns instead)
 
+    # Step 3: M_s1 += 1 (paper order: also when inserting, behind a flag).
+    counts_win = learn | (params.literal_win_count & insert & ~bootstrap)
+    wins = wins.at[s1].add(counts_win.astype(jnp.int32))
+
     # Step 4: the new node (a free slot never has edges, so edge_age needs no write).
-    w = _set(w, free, x, insert)
-    sq_norm = _set(sq_norm, free, xx, insert)
     alive = _set(alive, free, True, insert)
     wins = _set(wins, free, 1, insert)
     et = _set(et, free, 0, insert)
     degree = _set(degree, free, 0, insert)
     nsum = _set(nsum, free, 0, insert)
-
-    # Step 3: M_s1 += 1 (paper order: also when inserting, behind a flag).
-    counts_win = learn | (params.literal_win_count & insert & ~bootstrap)
-    wins = wins.at[s1].add(counts_win.astype(jnp.int32))
 
     # Steps 5-6: connect s1-s2 with age 0, then age every edge of s1.
     old_row = edge_age[s1]
@@ -333,19 +320,18 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     et = jnp.where(learn & alive, et + 1, et)
     et = _set(et, s1, 0, learn & params.idle_et)
 
-    # Step 8: the winner moves by 1/M_s1, its neighbours (after steps 5-6) by 1/(c*M_s1).
+    # Steps 4 and 8 as one list of row writes: the new node's row is x; otherwise the
+    # winner moves by 1/M_s1 and its neighbours (after steps 5-6) by 1/(c*M_s1).
     m = wins[s1].astype(dtype)
-    w_s1 = w[s1] + (x - w[s1]) / m
-    w = _set(w, s1, w_s1, learn)
-    sq_norm = _set(sq_norm, s1, jnp.sum(jnp.square(w_s1)), learn)
     movers = neighbours & learn
-    w, sq_norm = _move_neighbours(w, sq_norm, _compact(movers), jnp.sum(movers), x,
-                                  (1.0 / (params.neighbor_rate * m)).astype(dtype))
+    head = jnp.where(insert, free, jnp.where(learn, s1, c))
+    targets = jnp.concatenate([head[None], _compact(movers)])
+    rates = jnp.full(targets.shape, 1.0 / (params.neighbor_rate * m), dtype)
+    rates = rates.at[0].set(jnp.where(insert, 1.0, 1.0 / m).astype(dtype))
+    w, sq_norm = _write_rows(w, sq_norm, targets, 1 + jnp.sum(movers), x, rates)
 
-    # Step 9: drop s1's edges older than age_max; write row and column s1 in one scatter.
+    # Step 9: drop s1's edges older than age_max, and update the degree caches.
     row = jnp.where(learn & (row > params.age_max), _NO_EDGE, row)
-    edge_age = edge_age.at[jnp.concatenate([jnp.full((c,), s1), slots]),
-                           jnp.concatenate([slots, jnp.full((c,), s1)])].set(jnp.concatenate([row, row]))
     gained = (row >= 0).astype(jnp.int32) - (old_row >= 0).astype(jnp.int32)  # per neighbour j
     degree = (degree + gained).at[s1].add(jnp.sum(gained).astype(jnp.int32))
     nsum = (nsum + gained * s1).at[s1].add(jnp.sum(gained * slots).astype(jnp.int32))
@@ -361,10 +347,17 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     # A deleted node has at most one neighbour, whose slot is its neighbour_sum.
     cut = delete & (degree == 1)
     other = jnp.where(cut, nsum, c)  # out of range -> dropped
-    edge_age = edge_age.at[jnp.concatenate([slots, other]), jnp.concatenate([other, slots])].set(
-        _NO_EDGE, mode="drop")
     degree = degree.at[other].add(-1, mode="drop")
     nsum = nsum.at[other].add(-slots, mode="drop")
+
+    # All edge writes in one scatter: row and column s1 (with the edges of deleted nodes
+    # removed), and the single edge of every other deleted node.
+    row = jnp.where(delete | delete[s1], _NO_EDGE, row)
+    other = jnp.where((slots == s1) | (other == s1), c, other)
+    s1s = jnp.full((c,), s1)
+    edge_age = edge_age.at[jnp.concatenate([s1s, slots, slots, other]),
+                           jnp.concatenate([slots, s1s, other, slots])].set(
+        jnp.concatenate([row, row, jnp.full((2 * c,), _NO_EDGE, jnp.int32)]), mode="drop")
 
     new_state = MemoryState(weights=w, alive=alive, wins=wins, et=et, edge_age=edge_age,
                             sq_norm=sq_norm, degree=degree, neighbour_sum=nsum, steps=steps)

@@ -33,3 +33,26 @@ def soinn_2d(seed: int = 0, n: int = 6000, noise: float = 0.05):
     labels = np.concatenate([np.full(len(p), i if i < 5 else -1) for i, p in enumerate(parts)]).astype(np.int32)
     order = rng.permutation(n)
     return xs[order], labels[order]
+
+
+def photo_windows(seed: int = 0, n: int = 4000, places: int = 10, size: int = 40, window: int = 24,
+                  noise: float = 0.02):
+    """Inputs shaped like the paper's (Sec. 5.2) without a simulator: `places` grayscale
+    size x size crops of the two photographs bundled with scikit-learn stand for camera
+    images; each input is a random window x window sub-image of one of them plus Gaussian
+    noise, flattened (576-d for 24 x 24). Returns (xs [n, window**2] float32 in [0, 1],
+    place [n] int32)."""
+    from sklearn.datasets import load_sample_images
+
+    rng = np.random.default_rng(seed)
+    photos = [img.mean(axis=2) / 255.0 for img in load_sample_images().images]
+    crops = []
+    for k in range(places):
+        photo = photos[k % len(photos)]
+        r, c = rng.integers(0, photo.shape[0] - size), rng.integers(0, photo.shape[1] - size)
+        crops.append(photo[r:r + size, c:c + size])
+    place = rng.integers(0, places, n).astype(np.int32)
+    rows, cols = rng.integers(0, size - window + 1, (2, n))
+    xs = np.stack([crops[p][r:r + window, c:c + window] for p, r, c in zip(place, rows, cols)])
+    xs = xs.reshape(n, -1) + noise * rng.standard_normal((n, window * window))
+    return np.clip(xs, 0.0, 1.0).astype(np.float32), place
