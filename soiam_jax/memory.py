@@ -250,6 +250,16 @@ def _write_rows_batched(axis_size, in_batched, weights, sq_norm, slots, count, x
     return (weights, sq_norm), (True, True)
 
 
+def _dots_with_rows(weights: Array, rows: Array) -> Array:
+    """rows @ weights.T for a few rows [k, D] -> [k, C]. On GPUs one product reads the
+    weights once for all k rows; XLA's CPU backend runs k matrix-vector products faster
+    than one skinny matrix product."""
+    return jax.lax.platform_dependent(
+        weights, rows,
+        cpu=lambda w, r: jnp.stack([w @ r[k] for k in range(r.shape[0])]),
+        default=lambda w, r: jnp.einsum("cd,kd->kc", w, r))
+
+
 def _set(a: Array, index, value, gate) -> Array:
     """a[index] = value where gate, as one in-place element/row write."""
     return a.at[index].set(jnp.where(gate, value, a[index]))
@@ -280,18 +290,22 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     sq12 = _chunk_sq_dist(w, jnp.stack([s1, s2]), x)
     sq1, sq2 = sq12[0], sq12[1]
 
-    # Eq. 12 for s1 and s2 from two more products W @ W_s (a loop over only the nearby
+    # Eq. 12 for s1 and s2 from the products W @ W_s (a loop over only the nearby
     # rows would read less, but a loop that reads the weights makes XLA copy them).
-    def threshold(s):
-        pair = jnp.maximum(sq_norm + sq_norm[s] - 2.0 * (w @ w[s]), 0.0)
+    winners = jnp.stack([s1, s2])
+    dots = _dots_with_rows(w, w[winners])  # [2, C]: W_s1 . W_j and W_s2 . W_j
+
+    def threshold(k):
+        s = winners[k]
+        pair = jnp.maximum(sq_norm + sq_norm[s] - 2.0 * dots[k], 0.0)
         nb = edge_age[s] >= 0
         others = alive & (slots != s)
         return jnp.where(degree[s] > 0, jnp.max(jnp.where(nb, pair, -jnp.inf)),
                          jnp.min(jnp.where(others, pair, jnp.inf)))
 
     bootstrap = jnp.sum(alive) < 2
-    t1 = threshold(s1)
-    t2 = threshold(s2)
+    t1 = threshold(0)
+    t2 = threshold(1)
     needs_node = bootstrap | (sq1 > t1) | (sq2 > t2)
     free = jnp.argmin(alive).astype(jnp.int32)  # lowest free slot
     has_free = ~alive[free]

@@ -117,3 +117,24 @@ def test_fit_equals_step_loop():
         state, _ = step(params, state, x)
     for a, b in zip(jax.tree.leaves(fitted), jax.tree.leaves(state)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_neighbour_rows_beyond_the_first_chunk(monkeypatch):
+    """With CHUNK = 2 most winners have more neighbours than one chunk holds, so the loop
+    over further chunks runs -- single and under vmap (the custom_vmap rule)."""
+    import soiam_jax.memory as memory
+
+    monkeypatch.setattr(memory, "CHUNK", 2)
+    setting = dict(age_max=60, et_max=200)
+    with jax.enable_x64(True):
+        xs = stream(11, 2, 300, "blobs")
+        state, _, _ = run_both(xs, capacity=64, setting=setting, check_every=50)
+        assert int(np.asarray(state.degree).max()) >= 4
+        batch = jnp.asarray(np.stack([stream(s, 2, 200, "blobs") for s in (1, 2, 3)]))
+        states = jax.tree.map(lambda a: jnp.broadcast_to(a, (3,) + a.shape), sj.init(64, 2, dtype=jnp.float64))
+        out, _ = jax.jit(jax.vmap(sj.fit, in_axes=(None, 0, 0)))(sj.Params(**setting), states, batch)
+        for i in range(3):
+            ref = ReferenceSOIAM(64, 2, **setting)
+            for x in np.asarray(batch[i]):
+                ref.step(x)
+            assert_same(jax.tree.map(lambda a: a[i], out), ref, f"vmapped memory {i}")
