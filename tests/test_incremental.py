@@ -1,0 +1,65 @@
+"""The logic of Experiment 2 (Sec. 5.4) without a simulator: a ring of 12 places, learned
+in two phases, each on one half. Start and goal lie in different halves, so a path exists
+only after phase 2, and it must be the true shortest one around the ring."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import soiam_jax as sj
+from soiam_jax import graph, learner
+from soiam_jax.localize import localize
+
+PLACES, WINDOWS = 12, 8
+CW, CCW = np.array([1.0, -1.0]), np.array([-1.0, 1.0])  # (L, R) wheel commands
+
+
+def ring_features(seed=0):
+    rng = np.random.default_rng(seed)
+    angle = 2 * np.pi * np.arange(PLACES) / PLACES
+    return np.stack([5 * np.cos(angle), 5 * np.sin(angle), rng.normal(0, 1, PLACES), rng.normal(0, 1, PLACES)], 1)
+
+
+def walk(rng, protos, arc, moves):
+    """A random walk along the arc (place indices in ring order): per move the windows of
+    the image before, the (L, R) action and the windows of the image after."""
+    k = len(arc) // 2
+    before, actions, after = [], [], []
+    for _ in range(moves):
+        step = rng.choice([-1, 1]) if 0 < k < len(arc) - 1 else (1 if k == 0 else -1)
+        before.append(protos[arc[k]] + 0.1 * rng.standard_normal((WINDOWS, protos.shape[1])))
+        actions.append((CW if step == 1 else CCW) + 0.02 * rng.standard_normal(2))
+        k += step
+        after.append(protos[arc[k]] + 0.1 * rng.standard_normal((WINDOWS, protos.shape[1])))
+    return [jnp.asarray(np.array(v), jnp.float32) for v in (before, actions, after)]
+
+
+def test_path_exists_only_after_the_second_phase():
+    rng = np.random.default_rng(0)
+    protos = ring_features()
+    params = learner.LearnerParams(places=sj.Params.soinn())
+    state = learner.init(protos.shape[1], 2, place_capacity=512, action_capacity=32, assoc_capacity=512)
+    learn = jax.jit(learner.observe_trajectory)
+    start, goal = 2, 9  # counter-clockwise 2 -> 1 -> 0 -> 11 -> 10 -> 9: five moves
+
+    state, _ = learn(params, state, *walk(rng, protos, [0, 1, 2, 3, 4, 5, 6], 400))
+    start_c, _, start_ok = localize(state.places, jnp.asarray(protos[start], jnp.float32))
+    goal_c, _, goal_ok = localize(state.places, jnp.asarray(protos[goal], jnp.float32))
+    assert bool(start_ok) and not bool(goal_ok)  # the goal is not on the phase-1 map
+    assert not bool(graph.plan(learner.build_map(params, state), start_c, goal_c).reachable)
+
+    state, _ = learn(params, state, *walk(rng, protos, [6, 7, 8, 9, 10, 11, 0], 400))
+    the_map = learner.build_map(params, state)
+    cluster = [int(localize(state.places, jnp.asarray(p, jnp.float32))[0]) for p in protos]
+    assert min(cluster) >= 0 and len(set(cluster)) == PLACES  # every place on the map, distinct
+    plan = graph.plan(the_map, cluster[start], cluster[goal])
+    assert bool(plan.reachable)
+    n = int(plan.num_nodes)
+    np.testing.assert_array_equal(np.asarray(plan.nodes)[:n], [cluster[p] for p in (2, 1, 0, 11, 10, 9)])
+    np.testing.assert_allclose(np.asarray(plan.actions)[: n - 1], np.tile(CCW, (n - 1, 1)), atol=0.05)
+    # The plan's associations lead from each place to the next (Sec. 4.3.2).
+    labels = np.asarray(sj.clusters(state.places))
+    idx = np.asarray(plan.assoc_index)[: n - 1]
+    np.testing.assert_array_equal(labels[np.asarray(state.assoc.from_slot)[idx]], np.asarray(plan.nodes)[: n - 1])
+    np.testing.assert_array_equal(labels[np.asarray(state.assoc.to_slot)[idx]], np.asarray(plan.nodes)[1:n])
