@@ -56,3 +56,30 @@ def photo_windows(seed: int = 0, n: int = 4000, places: int = 10, size: int = 40
     xs = np.stack([crops[p][r:r + window, c:c + window] for p, r, c in zip(place, rows, cols)])
     xs = xs.reshape(n, -1) + noise * rng.standard_normal((n, window * window))
     return np.clip(xs, 0.0, 1.0).astype(np.float32), place
+
+
+RING_CW, RING_CCW = np.array([1.0, -1.0]), np.array([-1.0, 1.0])  # (L, R): right, left turn
+
+
+def ring_places(seed: int = 0, places: int = 12) -> np.ndarray:
+    """Features of `places` places on a ring [places, 4]: neighbours 2.6 apart, with two
+    random extra coordinates (a stand-in for images when no simulator is needed)."""
+    rng = np.random.default_rng(seed)
+    angle = 2 * np.pi * np.arange(places) / places
+    return np.stack([5 * np.cos(angle), 5 * np.sin(angle), rng.normal(0, 1, places), rng.normal(0, 1, places)], 1)
+
+
+def ring_walk(rng: np.random.Generator, protos: np.ndarray, arc, moves: int, windows: int = 8,
+              noise: float = 0.1):
+    """A random walk along `arc` (place indices in ring order) that turns right (RING_CW) to
+    go to the next place and left (RING_CCW) to go back. Per move: the noisy windows of the
+    image before [windows, D], the (L, R) action [2] and the windows after. float32."""
+    k = len(arc) // 2
+    before, actions, after = [], [], []
+    for _ in range(moves):
+        step = rng.choice([-1, 1]) if 0 < k < len(arc) - 1 else (1 if k == 0 else -1)
+        before.append(protos[arc[k]] + noise * rng.standard_normal((windows, protos.shape[1])))
+        actions.append((RING_CW if step == 1 else RING_CCW) + 0.02 * rng.standard_normal(2))
+        k += step
+        after.append(protos[arc[k]] + noise * rng.standard_normal((windows, protos.shape[1])))
+    return tuple(np.asarray(v, np.float32) for v in (before, actions, after))

@@ -11,33 +11,18 @@ import soiam_jax as sj
 from soiam_jax import graph, learner
 from soiam_jax.localize import localize
 
-PLACES, WINDOWS = 12, 8
-CW, CCW = np.array([1.0, -1.0]), np.array([-1.0, 1.0])  # (L, R) wheel commands
+from soiam_jax.toydata import RING_CCW, ring_places, ring_walk
 
-
-def ring_features(seed=0):
-    rng = np.random.default_rng(seed)
-    angle = 2 * np.pi * np.arange(PLACES) / PLACES
-    return np.stack([5 * np.cos(angle), 5 * np.sin(angle), rng.normal(0, 1, PLACES), rng.normal(0, 1, PLACES)], 1)
+PLACES = 12
 
 
 def walk(rng, protos, arc, moves):
-    """A random walk along the arc (place indices in ring order): per move the windows of
-    the image before, the (L, R) action and the windows of the image after."""
-    k = len(arc) // 2
-    before, actions, after = [], [], []
-    for _ in range(moves):
-        step = rng.choice([-1, 1]) if 0 < k < len(arc) - 1 else (1 if k == 0 else -1)
-        before.append(protos[arc[k]] + 0.1 * rng.standard_normal((WINDOWS, protos.shape[1])))
-        actions.append((CW if step == 1 else CCW) + 0.02 * rng.standard_normal(2))
-        k += step
-        after.append(protos[arc[k]] + 0.1 * rng.standard_normal((WINDOWS, protos.shape[1])))
-    return [jnp.asarray(np.array(v), jnp.float32) for v in (before, actions, after)]
+    return [jnp.asarray(v) for v in ring_walk(rng, protos, arc, moves)]
 
 
 def test_path_exists_only_after_the_second_phase():
     rng = np.random.default_rng(0)
-    protos = ring_features()
+    protos = ring_places()
     params = learner.LearnerParams(places=sj.Params.soinn())
     state = learner.init(protos.shape[1], 2, place_capacity=512, action_capacity=32, assoc_capacity=512)
     learn = jax.jit(learner.observe_trajectory)
@@ -57,7 +42,7 @@ def test_path_exists_only_after_the_second_phase():
     assert bool(plan.reachable)
     n = int(plan.num_nodes)
     np.testing.assert_array_equal(np.asarray(plan.nodes)[:n], [cluster[p] for p in (2, 1, 0, 11, 10, 9)])
-    np.testing.assert_allclose(np.asarray(plan.actions)[: n - 1], np.tile(CCW, (n - 1, 1)), atol=0.05)
+    np.testing.assert_allclose(np.asarray(plan.actions)[: n - 1], np.tile(RING_CCW, (n - 1, 1)), atol=0.05)
     # The plan's associations lead from each place to the next (Sec. 4.3.2).
     labels = np.asarray(sj.clusters(state.places))
     idx = np.asarray(plan.assoc_index)[: n - 1]
