@@ -46,6 +46,15 @@ Array = jax.Array
 _NO_EDGE = -1
 
 
+def _cast(value, dtype, name):
+    """value as a NumPy array of dtype; an integer field given a fraction is an error, so
+    that Params(age_max=50.7) does not silently become 50."""
+    array = np.asarray(value)
+    if np.issubdtype(dtype, np.integer) and np.any(array != np.round(array)):
+        raise ValueError(f"Params.{name} must be a whole number, got {value}")
+    return array.astype(dtype)
+
+
 def _pytree_dataclass(cls):
     """Frozen dataclass whose fields are all pytree leaves (arrays)."""
     cls = dataclasses.dataclass(frozen=True)(cls)
@@ -87,7 +96,9 @@ class Params:
             # Cast plain Python / NumPy values only: JAX rebuilds Params from tracers and
             # placeholder objects when it flattens and unflattens pytrees.
             if isinstance(value, (bool, int, float, np.ndarray, np.generic)):
-                object.__setattr__(self, name, np.asarray(value, dtype=dtype))
+                object.__setattr__(self, name, _cast(value, dtype, name))
+            elif isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer):
+                object.__setattr__(self, name, jnp.asarray(_cast(np.asarray(value), dtype, name)))
 
 
 @_pytree_dataclass
@@ -96,10 +107,11 @@ class MemoryState:
 
     Only slots with `alive` set hold nodes; the contents of dead slots are ignored.
     `edge_age[i, j]` is the age of edge i-j (symmetric), -1 where there is no edge; dead
-    slots never have edges. The last three fields are caches derived from the first five,
-    kept so that `step` costs one pass over the weights plus O(capacity) work (the squared
-    norms turn the distance search into one matrix-vector product; the degree and the sum
-    of neighbour slots find the single neighbour of a node deleted in step 10).
+    slots never have edges. `sq_norm`, `degree` and `neighbour_sum` are caches derived from
+    the first five fields, kept so that a step costs a few matrix-vector products plus
+    O(capacity) work: the squared norms (taken around `origin`, so that float32 does not
+    cancel for data far from 0) turn distance searches into products; the degree and the
+    sum of neighbour slots find the single neighbour of a node deleted in step 10.
     """
 
     weights: Array  # [C, D] float, W_i
@@ -107,10 +119,11 @@ class MemoryState:
     wins: Array  # [C] int32, M_i (accumulated wins)
     et: Array  # [C] int32, effective time
     edge_age: Array  # [C, C] int32, -1 = no edge
-    sq_norm: Array  # [C] float, cache: ||W_i||^2
+    sq_norm: Array  # [C] float, cache: ||W_i - origin||^2
     degree: Array  # [C] int32, cache: number of neighbours of i
     neighbour_sum: Array  # [C] int32, cache: sum of the slot ids of i's neighbours
     steps: Array  # [] int32, finite inputs seen (for `Params.cleanup_period`)
+    origin: Array  # [D] the first input learned: distances are expanded around it
 
     @property
     def capacity(self) -> int:
@@ -152,6 +165,7 @@ def init(capacity: int = 256, dim: int = 576, dtype=jnp.float32) -> MemoryState:
         degree=jnp.zeros((c,), jnp.int32),
         neighbour_sum=jnp.zeros((c,), jnp.int32),
         steps=jnp.zeros((), jnp.int32),
+        origin=jnp.zeros((d,), dtype),
     )
 
 
@@ -175,7 +189,7 @@ def refresh_caches(state: MemoryState) -> MemoryState:
     slots = jnp.arange(state.capacity, dtype=jnp.int32)
     return dataclasses.replace(
         state,
-        sq_norm=jnp.sum(jnp.square(state.weights), axis=-1),
+        sq_norm=jnp.sum(jnp.square(state.weights - state.origin), axis=-1),
         degree=jnp.sum(adjacent, axis=1).astype(jnp.int32),
         neighbour_sum=jnp.sum(jnp.where(adjacent, slots[None, :], 0), axis=1).astype(jnp.int32),
     )
@@ -201,27 +215,27 @@ def _chunk_sq_dist(weights: Array, slots: Array, w: Array) -> Array:
     return jnp.where(slots < weights.shape[0], sq, jnp.inf)
 
 
-def _write_chunk(weights, sq_norm, slots, x, rates):
+def _write_chunk(weights, sq_norm, slots, x, rates, origin):
     """W_j += rate_j * (x - W_j) for one chunk of slots (rate 1 writes x itself), in place,
     refreshing the cached squared norms. Out-of-range slots are padding."""
     rows = weights.at[slots].get(mode="fill", fill_value=0.0)
     rows = jnp.where(rates[:, None] == 1.0, x, rows + rates[:, None] * (x - rows))
     weights = weights.at[slots].set(rows, mode="drop")
-    sq_norm = sq_norm.at[slots].set(jnp.sum(jnp.square(rows), axis=-1), mode="drop")
+    sq_norm = sq_norm.at[slots].set(jnp.sum(jnp.square(rows - origin), axis=-1), mode="drop")
     return weights, sq_norm
 
 
 @jax.custom_batching.custom_vmap
-def _write_rows(weights, sq_norm, slots, count, x, rates):
+def _write_rows(weights, sq_norm, slots, count, x, rates, origin):
     """Steps 4 and 8 as row writes: `_write_chunk` over the first `count` entries of
     `slots` (padded with out-of-range slots), CHUNK rows at a time. The first chunk is
     written unconditionally, later ones (more than CHUNK-1 neighbours) in a loop."""
-    weights, sq_norm = _write_chunk(weights, sq_norm, slots[:CHUNK], x, rates[:CHUNK])
+    weights, sq_norm = _write_chunk(weights, sq_norm, slots[:CHUNK], x, rates[:CHUNK], origin)
 
     def body(carry):
         w, n, k = carry
         chunk = jax.lax.dynamic_slice(slots, (k,), (CHUNK,))
-        w, n = _write_chunk(w, n, chunk, x, jax.lax.dynamic_slice(rates, (k,), (CHUNK,)))
+        w, n = _write_chunk(w, n, chunk, x, jax.lax.dynamic_slice(rates, (k,), (CHUNK,)), origin)
         return w, n, k + CHUNK
 
     weights, sq_norm, _ = jax.lax.while_loop(lambda c: c[2] < count, body, (weights, sq_norm, jnp.int32(CHUNK)))
@@ -229,20 +243,20 @@ def _write_rows(weights, sq_norm, slots, count, x, rates):
 
 
 @_write_rows.def_vmap
-def _write_rows_batched(axis_size, in_batched, weights, sq_norm, slots, count, x, rates):
+def _write_rows_batched(axis_size, in_batched, weights, sq_norm, slots, count, x, rates, origin):
     """Batched `_write_rows`: one loop for the whole batch, until the memory with the most
     rows is done. (A vmapped while_loop would select between the old and new weights of
     every memory at every iteration, copying the whole batch.)"""
     args = [a if batched else jnp.broadcast_to(a, (axis_size,) + jnp.shape(a))
-            for a, batched in zip((weights, sq_norm, slots, count, x, rates), in_batched)]
-    weights, sq_norm, slots, count, x, rates = args
+            for a, batched in zip((weights, sq_norm, slots, count, x, rates, origin), in_batched)]
+    weights, sq_norm, slots, count, x, rates, origin = args
     chunk = jax.vmap(_write_chunk)
-    weights, sq_norm = chunk(weights, sq_norm, slots[:, :CHUNK], x, rates[:, :CHUNK])
+    weights, sq_norm = chunk(weights, sq_norm, slots[:, :CHUNK], x, rates[:, :CHUNK], origin)
 
     def body(carry):
         w, n, k = carry
         w, n = chunk(w, n, jax.lax.dynamic_slice_in_dim(slots, k, CHUNK, axis=1), x,
-                     jax.lax.dynamic_slice_in_dim(rates, k, CHUNK, axis=1))
+                     jax.lax.dynamic_slice_in_dim(rates, k, CHUNK, axis=1), origin)
         return w, n, k + CHUNK
 
     most = jnp.max(count)
@@ -276,15 +290,18 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     x = jnp.asarray(x, dtype)
     c = state.capacity
     slots = jnp.arange(c, dtype=jnp.int32)
-    finite = jnp.all(jnp.isfinite(x))
+    # Huge finite inputs would overflow the squared norms: reject them with the non-finite.
+    finite = jnp.all(jnp.isfinite(x)) & jnp.isfinite(jnp.sum(jnp.square(x - state.origin)))
     x = jnp.where(finite, x, 0.0)
     w, alive, wins, et, edge_age = state.weights, state.alive, state.wins, state.et, state.edge_age
     sq_norm, degree, nsum = state.sq_norm, state.degree, state.neighbour_sum
 
     # Step 3 (Eq. 1-2 as arg min). Distances come from one product W @ x and the cached
     # norms; the winners' own distances are then recomputed exactly from their rows.
-    xx = jnp.sum(jnp.square(x))
-    approx = jnp.where(alive, sq_norm - 2.0 * (w @ x) + xx, jnp.inf)
+    # Expanded around the origin o: ||W-x||^2 = ||W-o||^2 - 2 (W-o).(x-o) + ||x-o||^2.
+    origin = jnp.where(jnp.any(alive) | ~finite, state.origin, x)  # the first input becomes o
+    xo = x - origin
+    approx = jnp.where(alive, sq_norm - 2.0 * (w @ xo - origin @ xo) + jnp.sum(jnp.square(xo)), jnp.inf)
     s1 = jnp.argmin(approx).astype(jnp.int32)
     s2 = jnp.argmin(approx.at[s1].set(jnp.inf)).astype(jnp.int32)
     sq12 = _chunk_sq_dist(w, jnp.stack([s1, s2]), x)
@@ -293,7 +310,8 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     # Eq. 12 for s1 and s2 from the products W @ W_s (a loop over only the nearby
     # rows would read less, but a loop that reads the weights makes XLA copy them).
     winners = jnp.stack([s1, s2])
-    dots = _dots_with_rows(w, w[winners])  # [2, C]: W_s1 . W_j and W_s2 . W_j
+    centred = w[winners] - origin
+    dots = _dots_with_rows(w, centred) - (centred @ origin)[:, None]  # [2, C]: (W_s-o).(W_j-o)
 
     def threshold(k):
         s = winners[k]
@@ -342,7 +360,7 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
     targets = jnp.concatenate([head[None], _compact(movers)])
     rates = jnp.full(targets.shape, 1.0 / (params.neighbor_rate * m), dtype)
     rates = rates.at[0].set(jnp.where(insert, 1.0, 1.0 / m).astype(dtype))
-    w, sq_norm = _write_rows(w, sq_norm, targets, 1 + jnp.sum(movers), x, rates)
+    w, sq_norm = _write_rows(w, sq_norm, targets, 1 + jnp.sum(movers), x, rates, origin)
 
     # Step 9: drop s1's edges older than age_max, and update the degree caches.
     row = jnp.where(learn & (row > params.age_max), _NO_EDGE, row)
@@ -352,7 +370,10 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
 
     # Step 10: delete nodes with <= 1 neighbour whose effective time is over et_max.
     steps = state.steps + finite.astype(jnp.int32)
-    cleanup = learn & (steps % jnp.maximum(params.cleanup_period, 1) == 0)
+    period = jnp.maximum(params.cleanup_period, 1)
+    # Period 1 is the paper's step 10 (after learning only); a SOINN-style period k > 1
+    # cleans up on every k-th input, whether or not that input inserted a node.
+    cleanup = jnp.where(period > 1, finite & ~bootstrap & (steps % period == 0), learn)
     candidate = cleanup & alive & (degree <= 1) & (et > params.et_max)
     mean_wins = jnp.sum(jnp.where(alive, wins, 0)) / jnp.maximum(jnp.sum(alive), 1)
     guarded = (params.density_guard > 0) & (degree == 1) & (wins >= params.density_guard * mean_wins)
@@ -374,7 +395,8 @@ def step(params: Params, state: MemoryState, x: Array) -> tuple[MemoryState, Ste
         jnp.concatenate([row, row, jnp.full((2 * c,), _NO_EDGE, jnp.int32)]), mode="drop")
 
     new_state = MemoryState(weights=w, alive=alive, wins=wins, et=et, edge_age=edge_age,
-                            sq_norm=sq_norm, degree=degree, neighbour_sum=nsum, steps=steps)
+                            sq_norm=sq_norm, degree=degree, neighbour_sum=nsum, steps=steps,
+                            origin=origin)
     has_winner = finite & ~bootstrap
     info = StepInfo(
         inserted=insert,

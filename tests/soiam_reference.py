@@ -78,6 +78,8 @@ class ReferenceSOIAM:
             if self.literal_win_count:
                 self.M[s1] += 1
             self.insert(x)
+            if self.cleanup_period > 1 and self.inputs % self.cleanup_period == 0:
+                self.remove_isolated()  # SOINN's periodic clean-up runs on insertions too
             return "inserted"
         if needs_node:
             self.overflows += 1
@@ -99,8 +101,12 @@ class ReferenceSOIAM:
             if self.edges[frozenset((s1, j))] > self.age_max:
                 del self.edges[frozenset((s1, j))]
         # Step 10: nodes with <= 1 neighbour and et over the limit (every k-th input).
-        if self.inputs % self.cleanup_period != 0:
-            return "overflow" if needs_node else "learned"
+        if self.inputs % self.cleanup_period == 0:
+            self.remove_isolated()
+        return "overflow" if needs_node else "learned"
+
+    def remove_isolated(self):
+        """Step 10: delete nodes with <= 1 neighbour whose et is over et_max."""
         alive = self.nodes()
         mean_m = sum(self.M[i] for i in alive) / len(alive)
         degree = {i: 0 for i in alive}
@@ -118,7 +124,6 @@ class ReferenceSOIAM:
             self.alive[i] = False
             for key in [k for k in self.edges if i in k]:
                 del self.edges[key]
-        return "overflow" if needs_node else "learned"
 
     # -- views for comparison -----------------------------------------------------------
     def live_weights(self):

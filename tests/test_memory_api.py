@@ -75,6 +75,20 @@ def test_full_memory_counts_overflow_and_updates_winner():
     assert int(state.wins.sum()) == 8 + int((~np.asarray(infos.inserted)).sum())
 
 
+def test_huge_finite_input_is_rejected():
+    s, _ = sj.fit(sj.Params(), sj.init(8, 2), jnp.asarray(np.random.default_rng(0).random((20, 2)), jnp.float32))
+    s2, info = sj.step(sj.Params(), s, jnp.array([3e19, 0.0]))
+    assert bool(info.rejected)
+    np.testing.assert_array_equal(np.asarray(s.edge_age), np.asarray(s2.edge_age))
+
+
+def test_params_casts_and_validates():
+    p = sj.Params(age_max=jnp.asarray(20), et_max=jnp.array(30.0), density_guard=1)
+    assert p.age_max.dtype == np.int32 and p.et_max.dtype == np.int32 and p.density_guard.dtype == np.float32
+    with pytest.raises(ValueError, match="whole number"):
+        sj.Params(age_max=50.7)
+
+
 def test_first_two_inputs_become_nodes():
     s, infos = sj.fit(sj.Params(), sj.init(8, 2), jnp.array([[0.0, 0.0], [1.0, 1.0]]))
     np.testing.assert_array_equal(np.asarray(infos.inserted), [True, True])
@@ -136,8 +150,10 @@ def test_finalize_caps_clusters_without_splitting(learned):
     np.testing.assert_array_equal(alive, np.asarray(again.alive))
     other = sj.finalize(sj.Params(node_limit=limit), state, jax.random.key(1))
     assert (np.asarray(other.alive) != alive).any()
-    # Caches were refreshed: learning continues from the finalized state.
-    sj.fit(sj.Params(), out, jnp.zeros((3, 2)))
+    # Caches were refreshed, so learning can continue from the finalized state.
+    fresh = sj.memory.refresh_caches(out)
+    np.testing.assert_array_equal(np.asarray(out.degree)[alive], np.asarray(fresh.degree)[alive])
+    np.testing.assert_array_equal(np.asarray(out.neighbour_sum)[alive], np.asarray(fresh.neighbour_sum)[alive])
 
 
 def _batched(tree, n):

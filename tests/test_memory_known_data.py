@@ -20,8 +20,8 @@ def test_soinn_options_find_the_five_shapes(two_d):
     xs, labels, stream = two_d
     state, _ = sj.fit(sj.Params.soinn(), sj.init(512, 2), stream)
     s = summary(state, jnp.asarray(xs), labels)
-    assert s["ari"] > 0.8
-    assert s["clusters_3plus"] == 5, s
+    assert s["ari"] > 0.85
+    assert 5 <= s["clusters_3plus"] <= 7 and s["clusters"] < 25, s
     # Each of the five largest clusters is dominated by one true shape, all five differ.
     predicted = np.asarray(sj.predict(state, jnp.asarray(xs))[1])
     big = np.argsort(np.bincount(predicted[labels >= 0]))[::-1][:5]

@@ -71,28 +71,29 @@ def run_both(xs, capacity, setting, check_every):
     ref = ReferenceSOIAM(capacity, xs.shape[1], **setting)
     state = sj.init(capacity, xs.shape[1], dtype=jnp.float64)
     step = jax.jit(sj.step)
-    outcomes = {"inserted": 0, "overflow": 0, "learned": 0}
+    outcomes = {"inserted": 0, "overflow": 0, "learned": 0, "deleted": 0}
     for t, x in enumerate(xs):
         state, info = step(params, state, x)
         outcome = ref.step(x)
         outcomes[outcome] += 1
         got = "inserted" if info.inserted else ("overflow" if info.overflow else "learned")
         assert got == outcome, f"input {t}: jax {got}, reference {outcome}"
+        outcomes["deleted"] += int(info.deleted)
         if t % check_every == 0 or t == len(xs) - 1:
             assert_same(state, ref, f"after input {t}")
     assert_caches_consistent(state)
     return state, ref, outcomes
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**31 - 1), setting=st.sampled_from(PARAM_SETTINGS),
-       kind=st.sampled_from(["blobs", "drift", "uniform"]))
+@settings(max_examples=2, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from(["blobs", "drift", "uniform"]))
+@pytest.mark.parametrize("setting", PARAM_SETTINGS, ids=lambda s: ",".join(f"{k}={v}" for k, v in s.items()))
 @pytest.mark.parametrize("dim", [2, 64])
-def test_step_matches_reference(dim, seed, setting, kind):
+def test_step_matches_reference(dim, setting, seed, kind):
     with jax.enable_x64(True):
         xs = stream(seed, dim, 300, kind)
-        _, ref, outcomes = run_both(xs, capacity=96, setting=setting, check_every=25)
-    assert outcomes["inserted"] >= 2
+        _, _, outcomes = run_both(xs, capacity=96, setting=setting, check_every=25)
+    assert outcomes["inserted"] > 2 and outcomes["learned"] + outcomes["overflow"] > 10
 
 
 def test_reference_agreement_exercises_every_rule():
@@ -102,8 +103,7 @@ def test_reference_agreement_exercises_every_rule():
         xs = stream(7, 2, 600, "drift")
         state, ref, outcomes = run_both(xs, capacity=40, setting=dict(age_max=8, et_max=30), check_every=50)
     assert outcomes["overflow"] > 0 and outcomes["learned"] > 100 and outcomes["inserted"] > 40
-    infos = jax.jit(sj.fit)(sj.Params(age_max=8, et_max=30), sj.init(40, 2), jnp.asarray(xs, jnp.float32))[1]
-    assert int(infos.deleted.sum()) > 0
+    assert outcomes["deleted"] > 10
 
 
 def test_fit_equals_step_loop():
@@ -125,6 +125,7 @@ def test_neighbour_rows_beyond_the_first_chunk(monkeypatch):
     import soiam_jax.memory as memory
 
     monkeypatch.setattr(memory, "CHUNK", 2)
+    jax.clear_caches()  # traces made with the real CHUNK must not be reused
     setting = dict(age_max=60, et_max=200)
     with jax.enable_x64(True):
         xs = stream(11, 2, 300, "blobs")
@@ -138,3 +139,15 @@ def test_neighbour_rows_beyond_the_first_chunk(monkeypatch):
             for x in np.asarray(batch[i]):
                 ref.step(x)
             assert_same(jax.tree.map(lambda a: a[i], out), ref, f"vmapped memory {i}")
+    jax.clear_caches()
+
+
+def test_float32_is_translation_invariant():
+    """Distances are expanded around the first input, so shifting all data far from 0 does
+    not make float32 cancel (it did with plain ||W||^2 - 2 W.x + ||x||^2)."""
+    xs = stream(5, 64, 400, "blobs").astype(np.float32)
+    counts = []
+    for offset in (0.0, 128.0):
+        state, _ = sj.fit(sj.Params(), sj.init(128, 64), jnp.asarray(xs + offset))
+        counts.append((int(state.alive.sum()), int(sj.num_clusters(state))))
+    assert abs(counts[0][0] - counts[1][0]) <= 3 and abs(counts[0][1] - counts[1][1]) <= 3, counts
