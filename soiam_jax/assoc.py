@@ -81,6 +81,11 @@ def init(capacity: int = 1024) -> AssocState:
                       age=jnp.zeros((a,), jnp.int32), valid=jnp.zeros((a,), bool))
 
 
+def labels_of(labels: Array, slots: Array) -> Array:
+    """Cluster label of each slot (-1 stays -1): resolves slot-keyed associations."""
+    return jnp.where(slots >= 0, labels[jnp.maximum(slots, 0)], -1)
+
+
 def learn(params: AssocParams, assoc: AssocState, q: Array, a: Array, f: Array,
           place_labels: Array, action_labels: Array) -> tuple[AssocState, LearnInfo]:
     """Add or reinforce the association q ∧ a → f (slots), Sec. 4.2.
@@ -88,13 +93,10 @@ def learn(params: AssocParams, assoc: AssocState, q: Array, a: Array, f: Array,
     `place_labels` / `action_labels` are `memory.clusters` of the image and action memories
     now; they decide which stored associations are the same one or conflict with it.
     """
-    def label(labels, slots):
-        return jnp.where(slots >= 0, labels[jnp.maximum(slots, 0)], -1)
-
     q_c, a_c, f_c = place_labels[q], action_labels[a], place_labels[f]
-    stored_q = label(place_labels, assoc.from_slot)
-    stored_a = label(action_labels, assoc.action_slot)
-    stored_f = label(place_labels, assoc.to_slot)
+    stored_q = labels_of(place_labels, assoc.from_slot)
+    stored_a = labels_of(action_labels, assoc.action_slot)
+    stored_f = labels_of(place_labels, assoc.to_slot)
     live = assoc.valid & (stored_q >= 0) & (stored_a >= 0) & (stored_f >= 0)
     same = live & (stored_q == q_c) & (stored_a == a_c) & (stored_f == f_c)
     exists = jnp.any(same)

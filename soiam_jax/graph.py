@@ -58,12 +58,9 @@ def build_map(params: assoc_lib.AssocParams, table: assoc_lib.AssocState,
     place_labels = memory.clusters(places)
     action_labels = memory.clusters(actions)
 
-    def label(labels, slots):
-        return jnp.where(slots >= 0, labels[jnp.maximum(slots, 0)], -1)
-
-    q = label(place_labels, table.from_slot)
-    f = label(place_labels, table.to_slot)
-    a = label(action_labels, table.action_slot)
+    q = assoc_lib.labels_of(place_labels, table.from_slot)
+    f = assoc_lib.labels_of(place_labels, table.to_slot)
+    a = assoc_lib.labels_of(action_labels, table.action_slot)
     keep = table.valid & (table.age >= params.age_threshold) & (q >= 0) & (f >= 0) & (a >= 0) & (q != f)
     row = jnp.where(keep, q, c)  # out of range -> dropped
     support = jnp.full((c, c), -1, jnp.int32).at[row, f].max(jnp.where(keep, table.age, -1), mode="drop")
