@@ -48,3 +48,21 @@ def test_path_exists_only_after_the_second_phase():
     idx = np.asarray(plan.assoc_index)[: n - 1]
     np.testing.assert_array_equal(labels[np.asarray(state.assoc.from_slot)[idx]], np.asarray(plan.nodes)[: n - 1])
     np.testing.assert_array_equal(labels[np.asarray(state.assoc.to_slot)[idx]], np.asarray(plan.nodes)[1:n])
+
+
+def test_learner_vmaps_over_seeds_like_single_runs():
+    """observe_trajectory vmapped over seeds (different walks) equals per-seed runs."""
+    protos = ring_places()
+    params = learner.LearnerParams(places=sj.Params.soinn())
+    walks = [ring_walk(np.random.default_rng(s), protos, list(range(7)), 60, windows=4) for s in (1, 2)]
+    batch = [jnp.asarray(np.stack(parts)) for parts in zip(*walks)]
+    init = learner.init(protos.shape[1], 2, place_capacity=128, action_capacity=16, assoc_capacity=128)
+    states = jax.tree.map(lambda a: jnp.broadcast_to(a, (2,) + a.shape), init)
+    out, infos = jax.jit(jax.vmap(learner.observe_trajectory, in_axes=(None, 0, 0, 0, 0)))(params, states, *batch)
+    for i, walk_i in enumerate(walks):
+        single, _ = jax.jit(learner.observe_trajectory)(params, init, *map(jnp.asarray, walk_i))
+        for name in ("from_slot", "action_slot", "to_slot", "age", "valid"):
+            np.testing.assert_array_equal(np.asarray(getattr(single.assoc, name)),
+                                          np.asarray(getattr(out.assoc, name))[i], err_msg=name)
+        np.testing.assert_array_equal(np.asarray(single.places.edge_age), np.asarray(out.places.edge_age)[i])
+    assert int(out.assoc.valid.sum()) > 10
