@@ -1,0 +1,133 @@
+"""The robot's camera (paper Sec. 5.1-5.2): 40x40 grayscale images by ray casting in JAX.
+
+One ray per pixel through the pinhole of a model camera (`eye` on the e-puck), cast with
+`mjx.ray` against every geom except the robot's own bodies. A hit takes the gray level of
+its geom's material: the material's texture sampled at the hit point (boxes: the face that
+was hit, photos upright on vertical faces; planes: across the plane), else the material's
+colour. The paper's sensor noise is additive Gaussian noise on [0, 1] intensities. Pure and
+vmappable over worlds and poses; the lookup tables are built once from the C model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+
+Array = jax.Array
+_RGB_ROLE = 1  # mjTEXROLE_RGB
+_BOX, _PLANE = int(mujoco.mjtGeom.mjGEOM_BOX), int(mujoco.mjtGeom.mjGEOM_PLANE)
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraSpec:
+    """Static tables for rendering one model: pixel rays and per-geom appearance."""
+
+    rays: Array  # [H, W, 3] ray directions in the camera frame (unit length)
+    textures: Array  # [T + 1, S, S] gray textures in [0, 1]; the last one is a dummy
+    geom_texture: Array  # [ngeom] int32 index into textures, -1 for none
+    geom_gray: Array  # [ngeom] gray level of untextured geoms
+    background: Array  # [] gray level where a ray hits nothing
+    camera: int  # camera id (static)
+    exclude: tuple  # body ids the rays ignore, the robot's (static)
+
+
+jax.tree_util.register_dataclass(
+    CameraSpec, data_fields=["rays", "textures", "geom_texture", "geom_gray", "background"],
+    meta_fields=["camera", "exclude"])
+
+
+def make_camera(model: mujoco.MjModel, camera: str = "eye", size: int = 40,
+                exclude_root: str = "epuck", background: float = 0.0) -> CameraSpec:
+    """Rays of a `size` x `size` pinhole image for `camera` (its fovy), and the gray
+    appearance of every geom, from the C model. Bodies under `exclude_root` are invisible."""
+    cam = model.camera(camera).id
+    half = np.tan(np.deg2rad(model.cam_fovy[cam]) / 2)
+    centres = (np.arange(size) + 0.5) / size * 2 - 1
+    u, v = np.meshgrid(centres * half, -centres * half)  # u right, v up; row 0 is the top
+    rays = np.stack([u, v, -np.ones_like(u)], axis=-1)  # MuJoCo cameras look along -z
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+
+    root = model.body(exclude_root).id
+    exclude = [b for b in range(model.nbody) if _is_under(model, b, root)]
+    if model.ntex:
+        side = int(max(model.tex_width.max(), model.tex_height.max()))
+        textures = np.zeros((model.ntex + 1, side, side), np.float32)
+        for t in range(model.ntex):
+            w, h, c = model.tex_width[t], model.tex_height[t], model.tex_nchannel[t]
+            data = model.tex_data[model.tex_adr[t]: model.tex_adr[t] + w * h * c].reshape(h, w, c)
+            gray = data[..., :3].mean(axis=-1) / 255.0
+            textures[t] = np.pad(gray, ((0, side - h), (0, side - w)), mode="edge")  # same-size stack
+    else:
+        textures = np.zeros((1, 1, 1), np.float32)
+    mat = model.geom_matid
+    tex = np.where(mat >= 0, model.mat_texid[np.maximum(mat, 0), _RGB_ROLE], -1) if model.nmat else -np.ones_like(mat)
+    rgba = np.where((mat >= 0)[:, None], model.mat_rgba[np.maximum(mat, 0)] if model.nmat else model.geom_rgba,
+                    model.geom_rgba)
+    gray = rgba[:, :3] @ np.array([0.299, 0.587, 0.114])
+    return CameraSpec(rays=jnp.asarray(rays, jnp.float32), textures=jnp.asarray(textures),
+                      geom_texture=jnp.asarray(tex, jnp.int32), geom_gray=jnp.asarray(gray, jnp.float32),
+                      background=jnp.float32(background), camera=int(cam), exclude=tuple(exclude))
+
+
+def _is_under(model, body, root):
+    while body != 0:
+        if body == root:
+            return True
+        body = model.body_parentid[body]
+    return root == 0
+
+
+def cast(spec: CameraSpec, mx: mjx.Model, data: mjx.Data):
+    """Depth [H, W] along each ray (-1 where nothing is hit) and the geom hit [H, W]."""
+    origin = data.cam_xpos[spec.camera]
+    directions = spec.rays @ data.cam_xmat[spec.camera].T  # camera frame -> world
+    def one(direction):
+        return mjx.ray(mx, data, origin, direction, bodyexclude=spec.exclude)
+
+    flat = directions.reshape(-1, 3)
+    depth, geom = jax.vmap(one)(flat)
+    shape = spec.rays.shape[:2]
+    return depth.reshape(shape), geom.reshape(shape), (origin + flat * depth[:, None]).reshape(shape + (3,))
+
+
+def _texture_uv(mx: mjx.Model, data: mjx.Data, geom: Array, point: Array):
+    """(u, v) in [0, 1] of a hit point on a box face or a plane; v = 1 is the top."""
+    local = data.geom_xmat[geom].T @ (point - data.geom_xpos[geom])
+    size = jnp.maximum(jnp.asarray(mx.geom_size)[geom], 1e-9)
+    rel = local / size
+    axis = jnp.argmax(jnp.abs(rel))
+    sign = jnp.sign(rel[axis])
+    # Vertical faces: horizontal tangent (not mirrored, seen from outside) and z up.
+    u_x = jnp.where(axis == 0, -sign * rel[1], jnp.where(axis == 1, sign * rel[0], rel[0]))
+    v_x = jnp.where(axis == 2, rel[1], rel[2])
+    is_plane = jnp.asarray(mx.geom_type)[geom] == _PLANE
+    u = jnp.where(is_plane, rel[0], u_x)
+    v = jnp.where(is_plane, rel[1], v_x)
+    return (jnp.clip(u, -1, 1) + 1) / 2, (jnp.clip(v, -1, 1) + 1) / 2
+
+
+def render(spec: CameraSpec, mx: mjx.Model, data: mjx.Data, key: Array | None = None,
+           noise: float | Array = 0.0) -> Array:
+    """Grayscale image [H, W] in [0, 1] seen by the camera, with additive Gaussian noise of
+    standard deviation `noise` (drawn with `key`), clipped to [0, 1]."""
+    depth, geom, points = cast(spec, mx, data)
+    hit = geom >= 0
+    g = jnp.maximum(geom, 0)
+    u, v = jax.vmap(jax.vmap(lambda gi, p: _texture_uv(mx, data, gi, p)))(g, points)
+    tex = spec.geom_texture[g]
+    side = spec.textures.shape[-1]
+    col = jnp.clip((u * side).astype(jnp.int32), 0, side - 1)
+    row = jnp.clip(((1 - v) * side).astype(jnp.int32), 0, side - 1)
+    sampled = spec.textures[jnp.where(tex >= 0, tex, spec.textures.shape[0] - 1), row, col]
+    gray = jnp.where(tex >= 0, sampled, spec.geom_gray[g])
+    image = jnp.where(hit, gray, spec.background)
+    if key is not None:
+        image = image + noise * jax.random.normal(key, image.shape)
+    return jnp.clip(image, 0.0, 1.0)
+

@@ -1,0 +1,60 @@
+"""The JAX ray-cast camera against C MuJoCo: per-pixel depths against mujoco.mj_ray, and
+the image shows the textures (a photographed block is not flat grey)."""
+
+import pathlib
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from soiam_jax.world import camera
+
+SCENE = pathlib.Path(__file__).resolve().parent.parent / "scenes" / "exp1_blocks.xml"
+
+
+@pytest.fixture(scope="module")
+def world():
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    data = mujoco.MjData(model)
+    data.qpos[:3] = [0.0, 0.0, 0.0]
+    yaw = np.pi / 4  # facing block_camera at (0.35, 0.35)
+    data.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+    mujoco.mj_forward(model, data)
+    mx = mjx.put_model(model)
+    dx = mjx.forward(mx, mjx.put_data(model, data))
+    return model, data, mx, dx
+
+
+def test_depths_match_mj_ray(world):
+    model, data, mx, dx = world
+    spec = camera.make_camera(model)
+    depth, geom, _ = jax.jit(lambda d: camera.cast(spec, mx, d))(dx)
+    depth, geom = np.asarray(depth), np.asarray(geom)
+    cam = model.camera("eye").id
+    origin, rot = data.cam_xpos[cam], data.cam_xmat[cam].reshape(3, 3)
+    geomid = np.zeros(1, np.int32)
+    expected = np.zeros(depth.shape)
+    expected_geom = np.zeros(depth.shape, int)
+    for i in range(depth.shape[0]):
+        for j in range(depth.shape[1]):
+            direction = rot @ np.asarray(spec.rays[i, j], float)
+            expected[i, j] = mujoco.mj_ray(model, data, origin, direction, None, 1, model.body("epuck").id, geomid)
+            expected_geom[i, j] = geomid[0]
+    np.testing.assert_allclose(depth, expected, rtol=1e-4, atol=1e-5)
+    np.testing.assert_array_equal(geom, expected_geom)
+    names = {model.geom(g).name for g in np.unique(geom) if g >= 0}
+    assert {"block_camera", "floor"} <= names  # the block ahead and the floor below it
+
+
+def test_image_shows_textures_and_noise(world):
+    model, data, mx, dx = world
+    spec = camera.make_camera(model)
+    image = np.asarray(jax.jit(lambda d: camera.render(spec, mx, d))(dx))
+    assert image.shape == (40, 40) and 0 <= image.min() and image.max() <= 1
+    _, geom, _ = camera.cast(spec, mx, dx)
+    block = np.asarray(geom) == model.geom("block_camera").id
+    assert block.sum() > 100 and image[block].std() > 0.05  # a photograph, not a flat colour
+    noisy = np.asarray(camera.render(spec, mx, dx, jax.random.key(0), noise=0.05))
+    assert 0.02 < np.std(noisy - image) < 0.08
