@@ -1,0 +1,125 @@
+"""An e-puck world as pure functions (gymnax/Brax style): `reset(world, key)`, `step(world,
+state, action)`, `observe(world, state, key)`.
+
+An action is the paper's (L, R) ∈ [-1, 1]² (Sec. 5.2), scaled to wheel speeds of at most
+6.28 rad/s and held for `World.action_seconds` (several physics steps in one `lax.scan`);
+walls stop the robot physically. Per-seed variation (spawn yaw, action noise, image noise)
+comes from the key. The true pose is for evaluation only: the learner sees only images.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from soiam_jax.world import camera
+
+Array = jax.Array
+SCENES = pathlib.Path(__file__).resolve().parent.parent.parent / "scenes"
+MAX_WHEEL_SPEED = 6.28  # rad/s, the e-puck's
+
+
+@dataclasses.dataclass(frozen=True)
+class World:
+    """A loaded arena: the MJX model, its camera and its named places. Static: close over
+    it (functools.partial) rather than passing it through jit."""
+
+    model: mujoco.MjModel
+    mx: mjx.Model
+    camera: camera.CameraSpec
+    places: dict  # word -> (x, y, yaw) of site place_<word>
+    spawns: tuple  # (x, y, yaw) of the spawn_* sites
+    root: int = 0  # qpos address of the robot's free joint
+    action_seconds: float = 0.5
+    action_noise: float = 0.0
+    image_noise: float = 0.0
+
+    @property
+    def substeps(self) -> int:
+        return max(1, int(round(self.action_seconds / self.model.opt.timestep)))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class EnvState:
+    data: mjx.Data
+    key: Array
+
+
+def _site_pose(model, site):
+    x, y = model.site_pos[site][:2]
+    w, _, _, z = model.site_quat[site]
+    return float(x), float(y), float(2 * np.arctan2(z, w))
+
+
+def load_world(scene: str | pathlib.Path, **options) -> World:
+    """Load an arena by name (a file in scenes/) or path, checking DESIGN.md's conventions:
+    an `epuck` body with an `eye` camera, at least one `place_<word>` site. Errors name the
+    file and the problem."""
+    path = pathlib.Path(scene)
+    if not path.suffix:
+        path = SCENES / f"{scene}.xml"
+    if not path.exists():
+        known = sorted(p.stem for p in SCENES.glob("*.xml") if p.stem != "epuck")
+        raise ValueError(f"scene {scene!r} not found (looked for {path}); scenes: {', '.join(known)}")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    names = [model.site(i).name for i in range(model.nsite)]
+    problems = []
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "epuck") < 0:
+        problems.append("no body named 'epuck' (include scenes/epuck.xml)")
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "eye") < 0:
+        problems.append("no camera named 'eye'")
+    if not any(n.startswith("place_") for n in names):
+        problems.append("no place_<word> sites")
+    if model.nmat == 0:
+        problems.append("no <material> (mjx.ray needs one)")
+    if problems:
+        raise ValueError(f"scene {path}: " + "; ".join(problems))
+    places = {n[len("place_"):]: _site_pose(model, i) for i, n in enumerate(names) if n.startswith("place_")}
+    spawns = tuple(_site_pose(model, i) for i, n in enumerate(names) if n.startswith("spawn_"))
+    root = int(model.jnt_qposadr[model.joint("epuck_root").id])
+    return World(model=model, mx=mjx.put_model(model), camera=camera.make_camera(model),
+                 places=places, spawns=spawns or ((0.0, 0.0, 0.0),), root=root, **options)
+
+
+def _with_pose(world: World, data: mjx.Data, x, y, yaw) -> mjx.Data:
+    r = world.root
+    qpos = data.qpos.at[r:r + 3].set(jnp.stack([x, y, 0.0]))
+    qpos = qpos.at[r + 3:r + 7].set(jnp.stack([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)]))
+    return mjx.forward(world.mx, data.replace(qpos=qpos, qvel=jnp.zeros_like(data.qvel)))
+
+
+def reset(world: World, key: Array, spawn: int | Array = 0, random_yaw: bool = True) -> EnvState:
+    """The robot at spawn site `spawn`, facing a random direction (or the site's yaw)."""
+    key, k_yaw = jax.random.split(key)
+    spawns = jnp.asarray(world.spawns, jnp.float32)
+    x, y, yaw = spawns[spawn]
+    yaw = jnp.where(random_yaw, jax.random.uniform(k_yaw, (), minval=-jnp.pi, maxval=jnp.pi), yaw)
+    return EnvState(data=_with_pose(world, mjx.make_data(world.mx), x, y, yaw), key=key)
+
+
+def step(world: World, state: EnvState, action: Array) -> EnvState:
+    """Hold the wheel command (L, R) ∈ [-1, 1]² (plus action noise) for action_seconds."""
+    key, k_noise = jax.random.split(state.key)
+    action = jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
+    action = jnp.clip(action + world.action_noise * jax.random.normal(k_noise, (2,)), -1.0, 1.0)
+    data = state.data.replace(ctrl=action * MAX_WHEEL_SPEED)
+    data, _ = jax.lax.scan(lambda d, _: (mjx.step(world.mx, d), None), data, None, length=world.substeps)
+    return EnvState(data=data, key=key)
+
+
+def observe(world: World, state: EnvState, key: Array) -> Array:
+    """The camera image [40, 40] in [0, 1] with the world's image noise."""
+    return camera.render(world.camera, world.mx, state.data, key, world.image_noise)
+
+
+def pose(world: World, state: EnvState) -> Array:
+    """Ground-truth (x, y, yaw) of the robot, for evaluation only."""
+    q = state.data.qpos[world.root:world.root + 7]
+    return jnp.stack([q[0], q[1], 2 * jnp.arctan2(q[6], q[3])])
