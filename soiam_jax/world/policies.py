@@ -1,0 +1,56 @@
+"""Exploration policies (paper Sec. 4.3, 5.6): the random walk of Experiments 1-3 and the
+scripted "human guide" of Experiment 4. `explore` rolls a policy out in one `lax.scan` and
+returns every move's triple (image before, action, image after) with the true poses.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax.world import env
+
+Array = jax.Array
+
+
+def random_action(key: Array, pose: Array) -> Array:
+    """The paper's random walk: (L, R) uniform in the continuous square [-1, 1]²."""
+    del pose
+    return jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0)
+
+
+def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0.08,
+                 facing: float = 0.15, turn_per_move: float = 2.4) -> Array:
+    """Experiment 4's guide: turn on the spot (clockwise for odd boxes, anticlockwise for
+    even ones) until facing `target` (x, y), then drive to it, steering; stop within
+    `arrive` metres. Uses the true pose: the guide is a person watching the robot.
+    `turn_per_move` is the yaw a full-speed spin turns in one move (4.8 rad/s x 0.5 s), so
+    the last turn is slowed down to land within `facing` of the target direction."""
+    delta = target - pose[:2]
+    error = jnp.angle(jnp.exp(1j * (jnp.arctan2(delta[1], delta[0]) - pose[2])))
+    # Remaining turn in the guide's direction (clockwise = negative yaw change).
+    remaining = jnp.where(clockwise, jnp.mod(-error, 2 * jnp.pi), jnp.mod(error, 2 * jnp.pi))
+    speed = jnp.clip(remaining / turn_per_move, 0.05, 1.0)
+    spin = speed * jnp.where(clockwise, jnp.array([1.0, -1.0]), jnp.array([-1.0, 1.0]))
+    steer = jnp.clip(2.0 * error, -0.5, 0.5)
+    drive = jnp.array([1.0 - steer, 1.0 + steer]) / (1.0 + jnp.abs(steer))
+    action = jnp.where(jnp.abs(error) > facing, spin, drive)
+    return jnp.where(jnp.linalg.norm(delta) < arrive, jnp.zeros(2), action)
+
+
+def explore(world: env.World, state: env.EnvState, key: Array, moves: int, policy):
+    """Roll out `policy(key, pose) -> action` for `moves` moves. Returns the final state and
+    a dict of [moves, ...] arrays: before/after images, actions, poses before/after."""
+    def body(carry, k):
+        s, image = carry
+        k_act, k_obs = jax.random.split(k)
+        pose = env.pose(world, s)
+        action = policy(k_act, pose)
+        s = env.step(world, s, action)
+        after = env.observe(world, s, k_obs)
+        out = dict(before=image, action=action, after=after, pose_before=pose, pose_after=env.pose(world, s))
+        return (s, after), out
+
+    key, k0 = jax.random.split(key)
+    (state, _), trace = jax.lax.scan(body, (state, env.observe(world, state, k0)), jax.random.split(key, moves))
+    return state, trace
