@@ -55,3 +55,20 @@ def test_rollout_vmapped_over_seeds(world):
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - start[:, 2]))), 0, atol=0.1)
     assert (np.abs(poses[:, :, :2]) < 0.6).all()  # walls (inner face at 0.6 m) hold the robot
     assert images.shape == (3, 40, 40) and float(images.std()) > 0.05
+
+
+@pytest.mark.parametrize("scene,places", [
+    ("exp2_phase1", {"one", "two"}), ("exp2_phase2", {"one", "two"}),
+    ("exp3_symbols", {"one", "two", "three", "four", "ichi", "ni", "san", "yon",
+                      "camera", "coffee", "chelsea", "rocket"})])
+def test_every_arena_follows_the_conventions(scene, places):
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(env.SCENES / f"{scene}.xml"))
+    names = {model.site(i).name[len("place_"):] for i in range(model.nsite) if model.site(i).name.startswith("place_")}
+    assert names == places
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "epuck") > 0 and model.nmat > 0
+    if scene.startswith("exp2"):
+        divider = model.geom("divider")
+        x = model.geom_pos[divider.id][0]
+        assert (x > 0) == (scene == "exp2_phase1")  # phase 1 walls off the east, phase 2 the west
