@@ -58,3 +58,29 @@ def test_image_shows_textures_and_noise(world):
     assert block.sum() > 100 and image[block].std() > 0.05  # a photograph, not a flat colour
     noisy = np.asarray(camera.render(spec, mx, dx, jax.random.key(0), noise=0.05))
     assert 0.02 < np.std(noisy - image) < 0.08
+
+
+def test_photos_and_digits_are_upright_and_not_mirrored():
+    """Facing block "2" squarely, the rendered face correlates with the texture itself far
+    better than with its mirror image or its upside-down image."""
+    from PIL import Image
+
+    model = mujoco.MjModel.from_xml_path(str(SCENE.parent / "exp2_phase2.xml"))  # east side open
+    data = mujoco.MjData(model)
+    data.qpos[:3] = [0.05, 0.0, 0.0]  # 0.34 m before block_two (whole face in view), facing +x
+    mujoco.mj_forward(model, data)
+    mx = mjx.put_model(model)
+    dx = mjx.put_data(model, data)
+    spec = camera.make_camera(model)
+    image = np.asarray(camera.render(spec, mx, dx))
+    _, geom, _ = camera.cast(spec, mx, dx)
+    rows, cols = np.nonzero(np.asarray(geom) == model.geom("block_two").id)
+    face = image[rows.min():rows.max() + 1, cols.min():cols.max() + 1]
+    tex = np.asarray(Image.open(SCENE.parent / "textures" / "digit_2.png"), float) / 255
+    small = np.asarray(Image.fromarray((tex * 255).astype(np.uint8)).resize(face.shape[::-1], Image.NEAREST), float)
+
+    def corr(a):
+        return np.corrcoef(a.ravel(), face.ravel())[0, 1]
+
+    upright, mirrored, flipped = corr(small), corr(small[:, ::-1]), corr(small[::-1])
+    assert upright > 0.3 and upright > mirrored + 0.15 and upright > flipped + 0.15

@@ -61,7 +61,7 @@ def make_camera(model: mujoco.MjModel, camera: str = "eye", size: int = 40,
         for t in range(model.ntex):
             w, h, c = model.tex_width[t], model.tex_height[t], model.tex_nchannel[t]
             data = model.tex_data[model.tex_adr[t]: model.tex_adr[t] + w * h * c].reshape(h, w, c)
-            gray = data[..., :3].mean(axis=-1) / 255.0
+            gray = data[..., :3].mean(axis=-1) / 255.0  # tex_data rows are the PNG's, top first
             textures[t] = np.pad(gray, ((0, side - h), (0, side - w)), mode="edge")  # same-size stack
     else:
         textures = np.zeros((1, 1, 1), np.float32)
@@ -104,7 +104,7 @@ def _texture_uv(mx: mjx.Model, data: mjx.Data, geom: Array, point: Array):
     axis = jnp.argmax(jnp.abs(rel))
     sign = jnp.sign(rel[axis])
     # Vertical faces: horizontal tangent (not mirrored, seen from outside) and z up.
-    u_x = jnp.where(axis == 0, -sign * rel[1], jnp.where(axis == 1, sign * rel[0], rel[0]))
+    u_x = jnp.where(axis == 0, sign * rel[1], jnp.where(axis == 1, -sign * rel[0], rel[0]))
     v_x = jnp.where(axis == 2, rel[1], rel[2])
     is_plane = jnp.asarray(mx.geom_type)[geom] == _PLANE
     u = jnp.where(is_plane, rel[0], u_x)
@@ -123,7 +123,7 @@ def render(spec: CameraSpec, mx: mjx.Model, data: mjx.Data, key: Array | None = 
     tex = spec.geom_texture[g]
     side = spec.textures.shape[-1]
     col = jnp.clip((u * side).astype(jnp.int32), 0, side - 1)
-    row = jnp.clip(((1 - v) * side).astype(jnp.int32), 0, side - 1)
+    row = jnp.clip(((1 - v) * side).astype(jnp.int32), 0, side - 1)  # row 0 = top of the PNG
     sampled = spec.textures[jnp.where(tex >= 0, tex, spec.textures.shape[0] - 1), row, col]
     gray = jnp.where(tex >= 0, sampled, spec.geom_gray[g])
     image = jnp.where(hit, gray, spec.background)
