@@ -40,10 +40,7 @@ class AssocParams:
     conflict_same_action: Any = False  # False: paper's literal conflict; True: other reading
 
     def __post_init__(self):
-        for name, dtype in (("age_threshold", np.int32), ("conflict_same_action", np.bool_)):
-            value = getattr(self, name)
-            if isinstance(value, (bool, int, float, np.ndarray, np.generic)):
-                object.__setattr__(self, name, np.asarray(value, dtype=dtype))
+        memory.cast_fields(self, dict(age_threshold=np.int32, conflict_same_action=np.bool_))
 
 
 @_pytree_dataclass

@@ -51,8 +51,20 @@ def _cast(value, dtype, name):
     that Params(age_max=50.7) does not silently become 50."""
     array = np.asarray(value)
     if np.issubdtype(dtype, np.integer) and np.any(array != np.round(array)):
-        raise ValueError(f"Params.{name} must be a whole number, got {value}")
+        raise ValueError(f"parameter {name} must be a whole number, got {value}")
     return array.astype(dtype)
+
+
+def cast_fields(params, dtypes: dict) -> None:
+    """Give the fields of a frozen parameter dataclass their dtypes (in __post_init__).
+    Only concrete values are cast: JAX rebuilds pytrees from tracers and placeholder
+    objects when it flattens and unflattens them."""
+    for name, dtype in dtypes.items():
+        value = getattr(params, name)
+        if isinstance(value, (bool, int, float, np.ndarray, np.generic)):
+            object.__setattr__(params, name, _cast(value, dtype, name))
+        elif isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer):
+            object.__setattr__(params, name, jnp.asarray(_cast(np.asarray(value), dtype, name)))
 
 
 def _pytree_dataclass(cls):
@@ -91,14 +103,7 @@ class Params:
         dtypes = dict(age_max=np.int32, et_max=np.int32, node_limit=np.int32,
                       neighbor_rate=np.float32, density_guard=np.float32,
                       literal_win_count=np.bool_, idle_et=np.bool_, cleanup_period=np.int32)
-        for name, dtype in dtypes.items():
-            value = getattr(self, name)
-            # Cast plain Python / NumPy values only: JAX rebuilds Params from tracers and
-            # placeholder objects when it flattens and unflattens pytrees.
-            if isinstance(value, (bool, int, float, np.ndarray, np.generic)):
-                object.__setattr__(self, name, _cast(value, dtype, name))
-            elif isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer):
-                object.__setattr__(self, name, jnp.asarray(_cast(np.asarray(value), dtype, name)))
+        cast_fields(self, dtypes)
 
 
 @_pytree_dataclass

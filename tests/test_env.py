@@ -1,7 +1,6 @@
 """The env: reset/step/observe as pure functions, vmapped over seeds with one compile;
 moves follow the wheel commands and walls stop the robot; scene conventions are checked."""
 
-import functools
 
 import chex
 import jax

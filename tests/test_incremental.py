@@ -5,7 +5,6 @@ only after phase 2, and it must be the true shortest one around the ring."""
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import soiam_jax as sj
 from soiam_jax import graph, learner
