@@ -27,3 +27,46 @@ def test_random_walk_triples_and_guide():
     np.testing.assert_array_equal(walk["pose_before"][1:], walk["pose_after"][:-1])
     final = np.asarray(guided["pose_after"][-1])
     assert np.linalg.norm(final[:2] - np.asarray(target)) < 0.1  # the guide got there
+
+
+def test_guide_to_each_numbered_box_turns_the_paper_way():
+    """Experiment 4's guide in the Experiment 3/4 arena: from the centre, facing a random
+    way, it turns on the spot clockwise for boxes 1 and 3 and anticlockwise for 2 and 4, by
+    the turn that direction needs, then drives to the box's place without turning again.
+    One jit, vmapped over the four boxes; no camera (poses only), to keep it quick."""
+    world = env.load_world("exp3_symbols", action_seconds=0.5)
+    words = ["one", "two", "three", "four"]
+    targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
+    clockwise = np.array([True, False, True, False])  # odd boxes clockwise
+    moves = 8  # measured: every box reached in 4-6 moves
+
+    @jax.jit
+    @jax.vmap
+    def guide(key, target, cw):
+        def move(state, _):
+            pose = env.pose(world, state)
+            action = policies.guide_action(pose, target, cw)
+            state = env.step(world, state, action)
+            return state, (pose, action, env.pose(world, state))
+
+        return jax.lax.scan(move, env.reset(world, key), None, length=moves)[1]  # centre, random yaw
+
+    before, actions, after = map(np.asarray, guide(jax.random.split(jax.random.key(7), 4), targets,
+                                                   jnp.asarray(clockwise)))
+    for i, word in enumerate(words):
+        start, target, sign = before[i, 0], np.asarray(targets[i]), -1.0 if clockwise[i] else 1.0
+        bearing = np.arctan2(target[1] - start[1], target[0] - start[0])
+        wanted = np.mod(sign * (bearing - start[2]), 2 * np.pi)  # the turn in the guide's direction
+        assert 0.3 < wanted < 2 * np.pi - 0.3, f"box {word}: the start yaw needs no clear turn; change the key"
+        spinning = np.abs(actions[i, :, 0] + actions[i, :, 1]) < 1e-6  # L = -R
+        n_spin = int(np.argmin(spinning))
+        assert n_spin >= 1 and not spinning.all(), f"box {word}: no initial spin ({actions[i].round(2).tolist()})"
+        dyaw = np.angle(np.exp(1j * (after[i, :, 2] - before[i, :, 2])))  # per move, |.| < 2.5 < pi
+        assert np.all(sign * dyaw[:n_spin] > -0.05), f"box {word}: spun the wrong way: {dyaw[:n_spin].round(2)}"
+        assert abs(sign * dyaw[:n_spin].sum() - wanted) < 0.35, (
+            f"box {word}: spun {dyaw[:n_spin].sum():+.2f} rad, wanted {sign * wanted:+.2f}")
+        moving = np.abs(actions[i]).sum(-1) > 0
+        assert not (spinning & moving)[n_spin:].any() and np.abs(dyaw[n_spin:]).sum() < 0.5, (
+            f"box {word}: turned again after the spin: yaw steps {dyaw.round(2)}")
+        final = after[i, -1, :2]
+        assert np.linalg.norm(final - target) < 0.1, f"box {word}: ended at {final}, place at {target}"

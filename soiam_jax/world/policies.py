@@ -25,14 +25,17 @@ def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0
     even ones) until facing `target` (x, y), then drive to it, steering; stop within
     `arrive` metres. Uses the true pose: the guide is a person watching the robot.
     `turn_per_move` is the yaw a full-speed spin turns in one move (4.8 rad/s x 0.5 s), so
-    the last turn is slowed down to land within `facing` of the target direction."""
+    the last turn is slowed down to land within `facing` of the target direction. Steering
+    while driving corrects a little less than the heading error per move (a steer s turns
+    about turn_per_move * s / (1 + |s|)): overshooting past `facing` on the far side would
+    start another, almost full, turn in the guide's direction."""
     delta = target - pose[:2]
     error = jnp.angle(jnp.exp(1j * (jnp.arctan2(delta[1], delta[0]) - pose[2])))
     # Remaining turn in the guide's direction (clockwise = negative yaw change).
     remaining = jnp.where(clockwise, jnp.mod(-error, 2 * jnp.pi), jnp.mod(error, 2 * jnp.pi))
     speed = jnp.clip(remaining / turn_per_move, 0.05, 1.0)
     spin = speed * jnp.where(clockwise, jnp.array([1.0, -1.0]), jnp.array([-1.0, 1.0]))
-    steer = jnp.clip(2.0 * error, -0.5, 0.5)
+    steer = jnp.clip(error / turn_per_move, -0.5, 0.5)
     drive = jnp.array([1.0 - steer, 1.0 + steer]) / (1.0 + jnp.abs(steer))
     action = jnp.where(jnp.abs(error) > facing, spin, drive)
     return jnp.where(jnp.linalg.norm(delta) < arrive, jnp.zeros(2), action)
