@@ -121,17 +121,18 @@ def learn(params: AssocParams, assoc: AssocState, q: Array, a: Array, f: Array,
     return new, info
 
 
-def repoint_map(before: memory.MemoryState, after: memory.MemoryState) -> Array:
+def repoint_map(before: memory.MemoryState, after: memory.MemoryState, died: Array | None = None) -> Array:
     """Where each slot of `before` lives on in `after`: [C] int32.
 
     A slot alive in both maps to itself. A slot that died maps to the nearest node (by
     weight) that is alive in `after` and was in the same cluster in `before`, or to -1 if
     there is none. Dead-in-both slots map to -1. Call it after every memory update that
     may delete nodes (each `step`, `finalize`): a slot freed and reused in between would
-    otherwise be mistaken for the old node.
+    otherwise be mistaken for the old node -- or pass `died`, the slots deleted at any
+    point between the two states (reused or not), to repoint once after several steps.
     """
     c = before.capacity
-    died = before.alive & ~after.alive
+    died = before.alive & ~after.alive if died is None else before.alive & (died | ~after.alive)
 
     def nearest_survivor(_):
         labels = memory.clusters(before)
@@ -139,14 +140,15 @@ def repoint_map(before: memory.MemoryState, after: memory.MemoryState) -> Array:
         sq = jnp.sum(jnp.square(w), axis=1)
         dist = sq[:, None] + jnp.where(after.alive, jnp.sum(jnp.square(after.weights), axis=1), 0.0)[None, :] \
             - 2.0 * w @ after.weights.T
-        same_cluster = (labels[:, None] == labels[None, :]) & after.alive[None, :] & before.alive[None, :]
+        kept = after.alive & before.alive & ~died
+        same_cluster = (labels[:, None] == labels[None, :]) & kept[None, :]
         dist = jnp.where(same_cluster, dist, jnp.inf)
         best = jnp.argmin(dist, axis=1).astype(jnp.int32)
         return jnp.where(jnp.isfinite(jnp.min(dist, axis=1)), best, -1)
 
     survivor = jax.lax.cond(jnp.any(died), nearest_survivor, lambda _: jnp.full((c,), -1, jnp.int32), None)
     identity = jnp.arange(c, dtype=jnp.int32)
-    return jnp.where(after.alive & before.alive, identity, jnp.where(died, survivor, -1))
+    return jnp.where(after.alive & before.alive & ~died, identity, jnp.where(died, survivor, -1))
 
 
 def repoint_places(assoc: AssocState, place_map: Array) -> AssocState:

@@ -50,12 +50,14 @@ class Plan:
 
 def build_map(params: assoc_lib.AssocParams, table: assoc_lib.AssocState,
               places: memory.MemoryState, actions: memory.MemoryState,
-              cost_of_support: Any = None) -> Map:
+              cost_of_support: Any = None, place_labels: Array | None = None) -> Map:
     """Sec. 4.3.1: an edge from the from-place to the to-place of every association with
     age ≥ age_threshold, labelled by its action. Costs are 1 per edge unless
-    `cost_of_support` (a function of the edge's support, e.g. `lambda s: 1 / s`) is given."""
+    `cost_of_support` (a function of the edge's support, e.g. `lambda s: 1 / s`) is given.
+    `place_labels` [C] replaces the image memory's cluster labels (e.g. `memory.node_labels`
+    for a map over nodes); a label must be the slot of one of its members."""
     c = places.capacity
-    place_labels = memory.clusters(places)
+    place_labels = memory.clusters(places) if place_labels is None else place_labels
     action_labels = memory.clusters(actions)
 
     q = assoc_lib.labels_of(place_labels, table.from_slot)

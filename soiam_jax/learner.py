@@ -50,16 +50,41 @@ def init(place_dim: int, action_dim: int = 2, place_capacity: int = 256, action_
 
 def _learn_places(params: memory.Params, places: memory.MemoryState, table: assoc_lib.AssocState,
                   windows: Array):
-    """The image memory learns every window of one image [K, D], re-pointing the
-    associations after each step (a slot freed by one step may be reused by the next)."""
+    """The image memory learns every window of one image [K, D]; then the associations
+    are re-pointed once, given every slot deleted on the way (a slot freed by one step and
+    reused by the next counts as deleted), which costs one O(C²D) search per image, not
+    per window."""
     def body(carry, x):
-        mem, tab = carry
+        mem, died = carry
         new, _ = memory.step(params, mem, x)
-        tab = assoc_lib.repoint_places(tab, assoc_lib.repoint_map(mem, new))
-        return (new, tab), None
+        return (new, died | (mem.alive & ~new.alive)), None
 
-    (places, table), _ = jax.lax.scan(body, (places, table), windows)
-    return places, table
+    (after, died), _ = jax.lax.scan(body, (places, jnp.zeros_like(places.alive)), windows)
+    table = assoc_lib.repoint_places(table, assoc_lib.repoint_map(places, after, died))
+    return after, table
+
+
+def learn_image(params: LearnerParams, state: LearnerState, windows: Array) -> LearnerState:
+    """The image memory learns one image's windows [K, D] (e.g. the first image of a run)."""
+    places, table = _learn_places(params.places, state.places, state.assoc, jnp.atleast_2d(windows))
+    return LearnerState(places=places, actions=state.actions, assoc=table)
+
+
+def observe_next(params: LearnerParams, state: LearnerState, before: Array, action: Array,
+                 after_windows: Array, after: Array, unit: str = "cluster") -> tuple[LearnerState, assoc_lib.LearnInfo]:
+    """One move of a run in which every image is learned once, when it is taken (Fig. 3):
+    the action, then the new image's windows [K, D]; then the association from the
+    previous image's feature `before` [D] to the new image's feature `after` [D] (the
+    centre windows, Sec. 5.2), both resolved in the memory as it is now. `unit` is the
+    grain of places that tells associations apart: "cluster" (the paper) or "node"."""
+    actions, _ = memory.step(params.actions, state.actions, action)
+    table = assoc_lib.repoint_actions(state.assoc, assoc_lib.repoint_map(state.actions, actions))
+    places, table = _learn_places(params.places, state.places, table, jnp.atleast_2d(after_windows))
+    q = memory.predict(places, before)[0]
+    a = memory.predict(actions, action)[0]
+    f = memory.predict(places, after)[0]
+    table, info = assoc_lib.learn(params.assoc, table, q, a, f, memory.place_labels(places, unit), memory.clusters(actions))
+    return LearnerState(places=places, actions=actions, assoc=table), info
 
 
 def observe_move(params: LearnerParams, state: LearnerState, before: Array, action: Array,
@@ -91,6 +116,9 @@ def observe_trajectory(params: LearnerParams, state: LearnerState, before: Array
     return jax.lax.scan(body, state, (before, actions, after))
 
 
-def build_map(params: LearnerParams, state: LearnerState, cost_of_support: Any = None) -> graph.Map:
-    """The topological map of what has been learned so far (Sec. 4.3.1)."""
-    return graph.build_map(params.assoc, state.assoc, state.places, state.actions, cost_of_support)
+def build_map(params: LearnerParams, state: LearnerState, cost_of_support: Any = None,
+              unit: str = "cluster") -> graph.Map:
+    """The topological map of what has been learned so far (Sec. 4.3.1), over clusters
+    (the paper) or over nodes (`unit="node"`)."""
+    return graph.build_map(params.assoc, state.assoc, state.places, state.actions, cost_of_support,
+                           memory.place_labels(state.places, unit))

@@ -25,9 +25,11 @@ def node_threshold(state: memory.MemoryState, node: Array) -> Array:
                      jnp.min(jnp.where(others, dist, jnp.inf)))
 
 
-def localize(state: memory.MemoryState, x: Array, sigma: float | Array = 2.0):
+def localize(state: memory.MemoryState, x: Array, sigma: float | Array = 2.0, labels: Array | None = None):
     """(cluster, node, ok) for feature x [D]: ok is False (cluster -1) when the nearest
-    node is farther than sigma * T_node, i.e. the place is not on the map."""
+    node is farther than sigma * T_node, i.e. the place is not on the map. `labels` [C]
+    replaces the cluster labels (e.g. `memory.node_labels` to localize to nodes)."""
     node, cluster, dist = memory.predict(state, x)
+    cluster = cluster if labels is None else labels[node]
     ok = state.alive[node] & (dist <= sigma * node_threshold(state, node))
     return jnp.where(ok, cluster, -1), node, ok

@@ -455,6 +455,19 @@ def clusters(state: MemoryState) -> Array:
     return jnp.where(state.alive, labels, -1)
 
 
+def node_labels(state: MemoryState) -> Array:
+    """Every live node its own label (its slot), -1 for empty slots: places at the grain of
+    nodes instead of clusters (`clusters` groups them by connected component)."""
+    return jnp.where(state.alive, jnp.arange(state.capacity, dtype=jnp.int32), -1)
+
+
+def place_labels(state: MemoryState, unit: str = "cluster") -> Array:
+    """Labels of the memory's places: `unit="cluster"` (the paper) or `"node"`."""
+    if unit not in ("cluster", "node"):
+        raise ValueError(f"unit must be 'cluster' or 'node', got {unit!r}")
+    return clusters(state) if unit == "cluster" else node_labels(state)
+
+
 def num_clusters(state: MemoryState) -> Array:
     """Number of clusters (connected components of live nodes)."""
     slots = jnp.arange(state.capacity, dtype=jnp.int32)

@@ -255,7 +255,7 @@ def _resolve(bound: Array, anchor: Array, state: MemoryState, labels: Array) -> 
     return cluster, ok
 
 
-def place_of_index(lexicon: Lexicon, index, state: MemoryState) -> tuple[Array, Array]:
+def place_of_index(lexicon: Lexicon, index, state: MemoryState, labels: Array | None = None) -> tuple[Array, Array]:
     """The current place (cluster label) of the word with index `index`: pure, jittable,
     one compilation for all words (the index is an array, the vocabulary static).
 
@@ -270,7 +270,8 @@ def place_of_index(lexicon: Lexicon, index, state: MemoryState) -> tuple[Array, 
     index = jnp.asarray(index, jnp.int32)
     in_range = (index >= 0) & (index < lexicon.num_words)
     i = jnp.clip(index, 0, lexicon.num_words - 1)
-    cluster, ok = _resolve(lexicon.bound[i], lexicon.anchor[i], state, clusters(state))
+    labels = clusters(state) if labels is None else labels  # e.g. memory.node_labels for node places
+    cluster, ok = _resolve(lexicon.bound[i], lexicon.anchor[i], state, labels)
     ok = ok & in_range
     return jnp.where(ok, cluster, _NO_SLOT).astype(jnp.int32), ok
 

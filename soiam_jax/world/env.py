@@ -104,6 +104,12 @@ def reset(world: World, key: Array, spawn: int | Array = 0, random_yaw: bool = T
     return EnvState(data=_with_pose(world, mjx.make_data(world.mx), x, y, yaw), key=key)
 
 
+def reset_at(world: World, key: Array, pose: Array) -> EnvState:
+    """The robot standing still at `pose` (x, y, yaw): starts at places, views of places."""
+    pose = jnp.asarray(pose, jnp.float32)
+    return EnvState(data=_with_pose(world, mjx.make_data(world.mx), pose[0], pose[1], pose[2]), key=key)
+
+
 def step(world: World, state: EnvState, action: Array) -> EnvState:
     """Hold the wheel command (L, R) ∈ [-1, 1]² (plus action noise) for action_seconds."""
     key, k_noise = jax.random.split(state.key)

@@ -1,0 +1,417 @@
+"""One seed's whole experiment as a pure function of a PRNG key (paper Sec. 4.3, 5.3-5.6).
+
+Explore (random walk or the guide) while learning **online**: every move's image, action
+and next image go through the two memory layers and into the associative layer inside the
+same `lax.scan` (Fig. 3); then build the map and navigate the configured tasks in closed
+loop, scored against the simulator's ground truth. `Config` is static (hashable): close
+over it and the world, then `jax.jit(jax.vmap(...))` over keys; every seed shares one
+compilation. Several training phases (Experiment 2) continue from the previous memories:
+`explore` takes and returns the learner state.
+
+Metrics (all from ground truth, never from the robot's belief):
+- `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
+  quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
+  never be standing at another place, and it is wider than the 0.02 m start jitter.
+- `spl`: success × ℓ / max(p, ℓ) (Anderson et al. 2018); ℓ the straight-line distance from
+  the start to the goal site (the arenas are open rooms: a lower bound of the geodesic), p
+  the path driven, summed per move as chords.
+- `recall_at_1`: views of each place (site pose jittered, with image noise) whose localized
+  cluster contains that place, i.e. holds the nearest node of an exploration image taken
+  within `success_radius` of the site facing its block (±0.5 rad).
+- `map_precision` / `map_recall`: map edges against the one-move transitions that
+  exploration really made between clusters (each move's before/after images resolved in
+  the final memory).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax import features, graph, learner, localize, memory, navigate, symbols
+from soiam_jax.world import env, policies
+
+Array = jax.Array
+POLICIES = ("random", "guide")
+RULES = ("soinn", "literal")
+GOALS_BY = ("image", "word")
+UNITS = ("cluster", "node")
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """Everything one experiment needs; static. `tasks` are "start>goal" with start a place
+    word or "spawn" (the scene's first spawn site, random heading); empty means spawn to
+    every place. Tuples given as strings are split on commas (see `with_overrides`)."""
+
+    scene: str = "exp1_blocks"
+    explore_moves: int = 60  # the paper's Experiment 1 took 40 images
+    policy: str = "random"  # "random" (Sec. 5.2) or "guide" (Experiment 4)
+    guide_targets: tuple = ()  # guide legs visit these places in turn; () = every place
+    guide_leg_moves: int = 12  # moves per guided leg, each from the centre
+    windows: int = 20  # training sub-images per image (Sec. 5.2)
+    action_seconds: float = 0.5
+    image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
+    action_noise: float = 0.0
+    rules: str = "soinn"  # memory rules: "soinn" (Params.soinn()) or "literal" (the paper's)
+    place_unit: str = "cluster"  # places of the map: memory clusters (the paper) or single nodes
+    age_max: int = 50
+    et_max: int = 50
+    place_capacity: int = 256
+    action_capacity: int = 64
+    assoc_capacity: int = 512
+    age_threshold: int = 1
+    tasks: tuple = ()
+    goal_by: str = "image"  # goals given as the image seen at the place, or as its word
+    nav_moves: int = 20
+    sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
+    success_radius: float = 0.1
+    start_jitter: float = 0.02
+    queries_per_place: int = 4
+    baseline: bool = True  # also run the random-walk baseline on every task
+
+    def __post_init__(self):
+        for name in ("guide_targets", "tasks"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, tuple(v.strip() for v in value.split(",") if v.strip()))
+            else:
+                object.__setattr__(self, name, tuple(value))
+        problems = []
+        for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS)):
+            if getattr(self, name) not in allowed:
+                problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for name in ("explore_moves", "guide_leg_moves", "windows", "place_capacity", "action_capacity",
+                     "assoc_capacity", "nav_moves", "queries_per_place", "age_max", "et_max"):
+            if getattr(self, name) < 1:
+                problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("action_seconds", "sigma", "success_radius"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be positive, got {getattr(self, name)}")
+        for name in ("image_noise", "action_noise", "start_jitter"):
+            if not getattr(self, name) >= 0:
+                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.policy == "guide" and self.explore_moves < self.guide_leg_moves:
+            problems.append("explore_moves must be at least guide_leg_moves with the guide policy")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    def with_overrides(self, assignments: typing.Iterable[str]) -> "Config":
+        """`key=value` strings (the sweep's --set) applied with each field's type; a bad
+        key or value is a ValueError naming it."""
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        changes = {}
+        for item in assignments:
+            key, sep, text = item.partition("=")
+            key = key.strip()
+            if not sep or key not in fields:
+                raise ValueError(f"--set {item!r}: expected key=value with key one of {', '.join(fields)}")
+            current = getattr(self, key)
+            try:
+                if isinstance(current, bool):
+                    if text.lower() not in ("true", "false", "1", "0"):
+                        raise ValueError("expected true or false")
+                    value = text.lower() in ("true", "1")
+                elif isinstance(current, int):
+                    value = int(text)
+                elif isinstance(current, float):
+                    value = float(text)
+                    if not math.isfinite(value):
+                        raise ValueError("not finite")
+                else:
+                    value = text
+            except ValueError as error:
+                raise ValueError(f"--set {item!r}: {key} needs a {type(current).__name__} ({error})") from None
+            changes[key] = value
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def num_images(self) -> int:
+        """Images an exploration takes: one per move plus one at the start of each leg."""
+        if self.policy == "random":
+            return self.explore_moves + 1
+        return (self.explore_moves // self.guide_leg_moves) * (self.guide_leg_moves + 1)
+
+    def tasks_for(self, world: env.World) -> tuple:
+        """The tasks as ((kind, index), (kind, index)) start/goal pairs, checked against the
+        world's places. A token is "spawn" (start only), a place word, or "train:K", the
+        K-th image of the exploration (the paper's Fig. 12 goals: the 40th and 100th
+        training images)."""
+        words = tuple(world.places)
+        tasks = self.tasks or tuple(f"spawn>{p}" for p in words)
+        pairs = []
+        for task in tasks:
+            start, sep, goal = task.partition(">")
+            if not sep:
+                raise ValueError(f"task {task!r}: expected 'start>goal'")
+            ends = []
+            for token in (start.strip(), goal.strip()):
+                if token == "spawn":
+                    ends.append(("spawn", 0))
+                elif token.startswith("train:"):
+                    try:
+                        k = int(token[len("train:"):])
+                    except ValueError:
+                        k = -1
+                    if not 0 <= k < self.num_images:
+                        raise ValueError(f"task {task!r}: {token!r} needs 0 <= K < {self.num_images} "
+                                         f"(the exploration takes {self.num_images} images)")
+                    ends.append(("train", k))
+                elif token in words:
+                    ends.append(("place", words.index(token)))
+                else:
+                    raise ValueError(f"task {task!r}: {token!r} is not 'spawn', 'train:K' or a place of "
+                                     f"this scene (places: {', '.join(words)})")
+            if ends[1][0] == "spawn":
+                raise ValueError(f"task {task!r}: the goal must be a place or a training image")
+            pairs.append(tuple(ends))
+        return tuple(pairs)
+
+    def guide_plan(self, world: env.World) -> tuple:
+        targets = self.guide_targets or tuple(world.places)
+        for word in targets:
+            if word not in world.places:
+                raise ValueError(f"guide target {word!r} is not a place (places: {', '.join(world.places)})")
+        return targets
+
+
+def load_world(config: Config, scene: str | None = None) -> env.World:
+    """The configured arena (or another, e.g. the next phase's) with its noise settings."""
+    return env.load_world(scene or config.scene, action_seconds=config.action_seconds,
+                          image_noise=config.image_noise, action_noise=config.action_noise)
+
+
+def learner_params(config: Config) -> learner.LearnerParams:
+    base = memory.Params.soinn() if config.rules == "soinn" else memory.Params()
+    mem = dataclasses.replace(base, age_max=config.age_max, et_max=config.et_max)
+    from soiam_jax import assoc
+    return learner.LearnerParams(places=mem, actions=mem, assoc=assoc.AssocParams(age_threshold=config.age_threshold))
+
+
+def init_state(config: Config, dim: int = 576) -> learner.LearnerState:
+    """Empty memories sized by the config; `dim` is the feature dimension (24 × 24 pixels)."""
+    return learner.init(place_dim=dim, action_dim=2, place_capacity=config.place_capacity,
+                        action_capacity=config.action_capacity, assoc_capacity=config.assoc_capacity)
+
+
+@memory._pytree_dataclass
+class Trace:
+    """The exploration, for evaluation: true poses and centre features of every image."""
+
+    poses: Array  # [N, 3] true pose of each image (N = legs × (moves + 1))
+    centre: Array  # [N, D] centre-window feature of each image
+    move_from: Array  # [T] index into poses of each move's first image
+    actions: Array  # [T, 2]
+
+
+def explore(world: env.World, config: Config, key: Array, state: learner.LearnerState):
+    """Explore and learn online (Sec. 5.2; Experiment 4's guide with `policy="guide"`).
+    The random walk is one leg from the spawn site; the guide runs legs of
+    `guide_leg_moves` moves, each from the centre with a random heading, to the guide
+    targets in turn, turning clockwise for odd-numbered targets (Table 2)."""
+    params = learner_params(config)
+    if config.policy == "random":
+        legs, moves = 1, config.explore_moves
+        targets = jnp.zeros((1, 2), jnp.float32)
+    else:
+        legs, moves = config.explore_moves // config.guide_leg_moves, config.guide_leg_moves
+        words = config.guide_plan(world)
+        targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
+
+    def leg(carry, inputs):
+        st = carry
+        k, index = inputs
+        k_reset, k_obs, k_win, k_moves = jax.random.split(k, 4)
+        target = targets[index % targets.shape[0]]
+        clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
+        s = env.reset(world, k_reset)
+        image = env.observe(world, s, k_obs)
+        st = learner.learn_image(params, st, features.train_windows(k_win, image, config.windows))
+
+        def move(carry, k):
+            s, st, before = carry
+            k_act, k_obs, k_win = jax.random.split(k, 3)
+            pose = env.pose(world, s)
+            if config.policy == "random":
+                action = policies.random_action(k_act, pose)
+            else:
+                action = policies.guide_action(pose, target, clockwise)
+            s = env.step(world, s, action)
+            image = env.observe(world, s, k_obs)
+            after = features.centre_window(image)
+            st, _ = learner.observe_next(params, st, before, action,
+                                         features.train_windows(k_win, image, config.windows), after,
+                                         config.place_unit)
+            return (s, st, after), (env.pose(world, s), after, action)
+
+        first = (env.pose(world, s), features.centre_window(image))
+        (_, st, _), (poses, centres, actions) = jax.lax.scan(
+            move, (s, st, first[1]), jax.random.split(k_moves, moves))
+        return st, (jnp.concatenate([first[0][None], poses]), jnp.concatenate([first[1][None], centres]), actions)
+
+    state, (poses, centres, actions) = jax.lax.scan(leg, state, (jax.random.split(key, legs), jnp.arange(legs)))
+    n = moves + 1
+    move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
+    trace = Trace(poses=poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
+                  actions=actions.reshape(-1, 2))
+    return state, trace
+
+
+def _jitter(pose, key, xy, yaw):
+    noise = jax.random.uniform(key, (3,), minval=-1.0, maxval=1.0) * jnp.array([xy, xy, yaw])
+    return jnp.asarray(pose, jnp.float32) + noise
+
+
+@memory._pytree_dataclass
+class Views:
+    """Every camera view and start pose the evaluation needs, rendered in one batch (one
+    physics `forward` in the program instead of one per use, which keeps compiling short)."""
+
+    goal: Array  # [P, D] centre window at each place's site
+    bind: Array  # [P, B, D] jittered views of each place, shown with its word
+    query: Array  # [P, Q, D] jittered views of each place, for recall@1
+    query_place: Array  # [P, Q] int32 the place each query shows
+    starts: env.EnvState  # [T] start state of every task
+
+
+def _views(world: env.World, config: Config, key: Array, starts: Array, from_spawn: Array) -> Views:
+    words = tuple(world.places)
+    p, q, b, t = len(words), config.queries_per_place, 4, starts.shape[0]
+    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
+    k_pose, k_yaw, k_view = jax.random.split(key, 3)
+    jitter = jax.vmap(lambda pose, k, yaw: _jitter(pose, k, config.start_jitter, yaw), in_axes=(0, 0, None))
+    bind = jitter(jnp.repeat(sites, b, axis=0), jax.random.split(k_pose, p * b), 0.1)
+    query = jitter(jnp.repeat(sites, q, axis=0), jax.random.split(jax.random.fold_in(k_pose, 1), p * q), 0.2)
+    start = jitter(starts, jax.random.split(jax.random.fold_in(k_pose, 2), t), 0.1)
+    spawn_yaw = jax.random.uniform(k_yaw, (t,), minval=-jnp.pi, maxval=jnp.pi)
+    spawn = jnp.asarray(world.spawns[0], jnp.float32)
+    start = jnp.where(from_spawn[:, None], jnp.concatenate([jnp.broadcast_to(spawn[:2], (t, 2)), spawn_yaw[:, None]], 1),
+                      start)
+    poses = jnp.concatenate([sites, bind, query, start])
+    k_state, k_obs = jax.random.split(k_view)
+    states = jax.vmap(lambda k, pose: env.reset_at(world, k, pose))(jax.random.split(k_state, poses.shape[0]), poses)
+    windows = jax.vmap(lambda s, k: features.centre_window(env.observe(world, s, k)))(
+        states, jax.random.split(k_obs, poses.shape[0]))
+    return Views(goal=windows[:p], bind=windows[p:p + p * b].reshape(p, b, -1),
+                 query=windows[p + p * b:p + p * b + p * q].reshape(p, q, -1),
+                 query_place=jnp.repeat(jnp.arange(p), q).reshape(p, q),
+                 starts=jax.tree.map(lambda a: a[p + p * b + p * q:], states))
+
+
+def goal_clusters(world: env.World, config: Config, places: memory.MemoryState, views: Views) -> Array:
+    """The cluster of every place of the world [P], -1 if it is off the map.
+
+    `goal_by="image"`: the image seen at the site, localized. `"word"`: the word was bound
+    to views of the place (Sec. 5.5, `symbols.bind_index`) and names its cluster now."""
+    words = tuple(world.places)
+    labels = memory.place_labels(places, config.place_unit)
+    if config.goal_by == "image":
+        return jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels)[0])(views.goal)
+    lexicon = symbols.init(words, slots_per_word=8, dim=places.dim)
+    for i in range(len(words)):
+        lexicon = symbols.bind_index(lexicon, i, places, views.bind[i])
+    return jax.vmap(lambda i: symbols.place_of_index(lexicon, i, places, labels)[0])(jnp.arange(len(words)))
+
+
+def _recall_at_1(world, config, places, trace, views):
+    words = tuple(world.places)
+    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
+    labels = memory.place_labels(places, config.place_unit)
+    explored = labels[memory.predict(places, trace.centre)[0]]  # [N] place of every exploration image
+    near = jnp.linalg.norm(trace.poses[None, :, :2] - sites[:, None, :2], axis=-1) <= config.success_radius
+    facing = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[None, :, 2] - sites[:, None, 2])))) <= 0.5
+    c = places.capacity
+    contains = jnp.zeros((len(words), c + 1), bool).at[
+        jnp.arange(len(words))[:, None], jnp.where(near & facing, explored[None, :], c)].set(True)[:, :c]
+    cluster, _, ok = jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels))(
+        views.query.reshape(-1, places.dim))
+    hits = ok & contains[views.query_place.reshape(-1), jnp.maximum(cluster, 0)]
+    return jnp.mean(hits.astype(jnp.float32))
+
+
+def _map_quality(the_map, places, trace, unit):
+    labels = memory.place_labels(places, unit)[memory.predict(places, trace.centre)[0]]
+    src, dst = labels[trace.move_from], labels[trace.move_from + 1]
+    c = places.capacity
+    truth = jnp.zeros((c, c), bool).at[jnp.where(src != dst, src, c), dst].set(True, mode="drop")
+    edges = jnp.isfinite(the_map.cost)
+    both = jnp.sum(edges & truth)
+    precision = jnp.where(jnp.any(edges), both / jnp.maximum(jnp.sum(edges), 1), jnp.nan)
+    recall = jnp.where(jnp.any(truth), both / jnp.maximum(jnp.sum(truth), 1), jnp.nan)
+    return precision.astype(jnp.float32), recall.astype(jnp.float32)
+
+
+def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
+    """Build the map, navigate every task in closed loop, and score it all (module doc)."""
+    params = learner_params(config)
+    the_map = learner.build_map(params, state, unit=config.place_unit)
+    k_views, k_tasks = jax.random.split(key)
+    words = tuple(world.places)
+    pairs = config.tasks_for(world)
+    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
+    start_kind = [s[0] for s, _ in pairs]
+    start_index = jnp.asarray([s[1] for s, _ in pairs], jnp.int32)
+    start_poses = jnp.where(jnp.asarray([k == "train" for k in start_kind])[:, None], trace.poses[start_index],
+                            sites[jnp.minimum(start_index, len(words) - 1)])
+    from_spawn = jnp.asarray([k == "spawn" for k in start_kind])
+    goal_is_train = jnp.asarray([g[0] == "train" for _, g in pairs])
+    goal_index = jnp.asarray([g[1] for _, g in pairs], jnp.int32)
+    views = _views(world, config, k_views, start_poses, from_spawn)
+    clusters_of_place = goal_clusters(world, config, state.places, views)
+    labels = memory.place_labels(state.places, config.place_unit)
+    train_goal = jax.vmap(lambda x: localize.localize(state.places, x, config.sigma, labels)[0])(
+        trace.centre[goal_index])
+    goals = jnp.where(goal_is_train, train_goal, clusters_of_place[jnp.minimum(goal_index, len(words) - 1)])
+    targets = jnp.where(goal_is_train[:, None], trace.poses[goal_index, :2],
+                        sites[jnp.minimum(goal_index, len(words) - 1), :2])
+
+    def task(start, goal, target, k):
+        result = navigate.run(world, state.places, the_map, start, goal, k, config.nav_moves, config.sigma,
+                              baseline_target=target if config.baseline else None, radius=config.success_radius,
+                              labels=memory.place_labels(state.places, config.place_unit))
+        episode, base_success = result if config.baseline else (result, jnp.bool_(False))
+        episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
+        final = episode.poses[-1]
+        success = jnp.linalg.norm(final[:2] - target) <= config.success_radius
+        driven = jnp.sum(jnp.linalg.norm(jnp.diff(episode.poses[:, :2], axis=0), axis=-1))
+        shortest = jnp.linalg.norm(episode.poses[0, :2] - target)
+        spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)
+        return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
+                             replans=episode.replans, path_found=episode.first_plan.reachable,
+                             plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
+                             path_length=driven, baseline_success=base_success)
+
+    episodes, per_task = jax.vmap(task)(views.starts, goals, targets, jax.random.split(k_tasks, len(pairs)))
+    precision, recall = _map_quality(the_map, state.places, trace, config.place_unit)
+    metrics = dict(
+        per_task,
+        place_clusters=memory.num_clusters(state.places), action_clusters=memory.num_clusters(state.actions),
+        place_nodes=jnp.sum(state.places.alive), associations=jnp.sum(state.assoc.valid),
+        map_edges=jnp.sum(jnp.isfinite(the_map.cost)),
+        recall_at_1=_recall_at_1(world, config, state.places, trace, views),
+        map_precision=precision, map_recall=recall,
+        place_of_goal=clusters_of_place,
+    )
+    return dict(map=the_map, episodes=episodes, metrics=metrics)
+
+
+def run(world: env.World, config: Config, key: Array, state: learner.LearnerState | None = None) -> dict:
+    """Explore + learn from `state` (empty memories if None), then evaluate. One seed."""
+    k_explore, k_eval = jax.random.split(key)
+    state = init_state(config) if state is None else state
+    state, trace = explore(world, config, k_explore, state)
+    out = evaluate(world, config, k_eval, state, trace)
+    return dict(out, state=state, trace=trace)
+
+
+def compile_run(config: Config, world: env.World | None = None):
+    """(world, jitted seeds -> results): `fn(keys [S])` runs S seeds as one `jit(vmap)`."""
+    world = world or load_world(config)
+    config.tasks_for(world)  # fail on bad tasks before compiling
+    if config.policy == "guide":
+        config.guide_plan(world)
+    return world, jax.jit(jax.vmap(lambda k: run(world, config, k)))

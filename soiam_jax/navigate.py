@@ -1,0 +1,153 @@
+"""Closed-loop navigation in the simulator (paper Sec. 4.3.2, Fig. 4).
+
+The robot localizes itself (nearest image node; farther than σ_r·T means "off the map"),
+plans the shortest place sequence to the goal cluster, and for each fragment retrieves the
+association's action, executes it, takes a new image and localizes again. Arriving where
+the association said (its to-place) continues the plan; arriving elsewhere replans from
+there; failing to localize stops the run. Every run ends with a recorded outcome:
+
+    REACHED      the robot believes it is at the goal (its image localizes to the goal cluster)
+    NO_PATH      the map has no path from where it is to the goal
+    LOST         localization failed (the image is off the map)
+    OUT_OF_MOVES the move budget ran out first
+
+Whether it *really* got there is judged by the caller from the simulator's ground truth
+(`soiam_jax.experiment`), never from this belief. Pure: one `lax.scan` over a fixed move
+budget, vmappable over tasks and seeds (finished runs stop moving).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax import features, graph, localize, memory
+from soiam_jax.memory import _pytree_dataclass
+from soiam_jax.world import env
+
+Array = jax.Array
+
+RUNNING, REACHED, NO_PATH, LOST, OUT_OF_MOVES = 0, 1, 2, 3, 4
+OUTCOMES = ("running", "reached", "no_path", "lost", "out_of_moves")
+
+
+@_pytree_dataclass
+class Episode:
+    """What one navigation run did. Arrays over moves have length max_moves + 1."""
+
+    outcome: Array  # int32, one of REACHED, NO_PATH, LOST, OUT_OF_MOVES
+    moves: Array  # int32, actions executed
+    replans: Array  # int32, plans made after the first (arrival mismatches)
+    first_plan: graph.Plan  # the plan made at the start
+    poses: Array  # [M + 1, 3] true (x, y, yaw) before each move (frozen once finished)
+    images: Array  # [M + 1, H, W] camera image before each move
+    believed: Array  # [M + 1] int32 localized cluster (-1 off the map)
+    expected: Array  # [M + 1] int32 the cluster the plan expected there (-1 none)
+    actions: Array  # [M + 1, 2] the action executed after each image (0 when none)
+
+
+def _select(pred, new, old):
+    return jax.tree.map(lambda a, b: jnp.where(pred, a, b), new, old)
+
+
+def _empty_plan(c: int, action_dim: int) -> graph.Plan:
+    return graph.Plan(nodes=jnp.full((c,), -1, jnp.int32), num_nodes=jnp.int32(0),
+                      actions=jnp.zeros((c, action_dim), jnp.float32),
+                      assoc_index=jnp.full((c,), -1, jnp.int32), reachable=jnp.bool_(False))
+
+
+def _decide(places, labels, the_map, goal, max_moves, sigma, carry, image):
+    """One navigation decision from the image just taken: localize, check the arrival,
+    replan if needed, and pick the next action (zero once the run has ended)."""
+    outcome, plan, fragment, moves, replans, first = carry
+    c = places.capacity
+    running = outcome == RUNNING
+    here, _, ok = localize.localize(places, features.centre_window(image), sigma, labels)
+    expected = jnp.where(fragment < plan.num_nodes, plan.nodes[jnp.clip(fragment, 0, c - 1)], -1)
+    on_plan = ok & (here == expected) & (moves > 0)
+    fresh = graph.plan(the_map, jnp.maximum(here, 0), goal)
+    plan = _select(running & ~on_plan, fresh, plan)
+    fragment = jnp.where(running & ~on_plan, 0, fragment)
+    replans = replans + (running & ok & (here != goal) & ~on_plan & (moves > 0)).astype(jnp.int32)
+    first = _select(running & (moves == 0), fresh, first)
+    outcome = jnp.where(running & ~ok, LOST,
+              jnp.where(running & (here == goal), REACHED,
+              jnp.where(running & ~plan.reachable, NO_PATH, outcome)))
+    go = outcome == RUNNING
+    budget_left = moves < max_moves
+    outcome = jnp.where(go & ~budget_left, OUT_OF_MOVES, outcome)
+    go = go & budget_left
+    action = jnp.where(go, plan.actions[jnp.clip(fragment, 0, c - 1)], 0.0)
+    step = go.astype(jnp.int32)
+    carry = (outcome, plan, fragment + step, moves + step, replans, first)
+    return carry, go, action, dict(image=image, believed=here, expected=expected, action=action)
+
+
+def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state: env.EnvState,
+        goal: Array, key: Array, max_moves: int = 20, sigma: float | Array = 2.0,
+        baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None):
+    """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
+    most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
+    `labels` [C] are the map's place labels (default: the memory's clusters; pass
+    `memory.node_labels(places)` for a map built over nodes).
+
+    With `baseline_target` (x, y), a second robot starting from the same state runs the
+    random-walk baseline (`random_walk`) in the same scan (one physics step per move for
+    both, which halves compilation), and `(episode, baseline_success)` is returned."""
+    goal = jnp.asarray(goal, jnp.int32)
+    plan0 = _empty_plan(places.capacity, the_map.action.shape[-1])
+    labels = memory.clusters(places) if labels is None else labels
+    decide = functools.partial(_decide, places, labels, the_map, goal, max_moves, sigma)
+    with_baseline = baseline_target is not None
+    target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
+
+    def body(carry, inputs):
+        s, nav, base, done = carry
+        k, index = inputs
+        k_obs, k_base = jax.random.split(k)
+        pose = env.pose(world, s)
+        nav, go, action, record = decide(nav, env.observe(world, s, k_obs))
+        if with_baseline:
+            base_pose = env.pose(world, base)
+            done = done | (jnp.linalg.norm(base_pose[:2] - target) <= radius)
+            stop = done | (index >= max_moves)  # the baseline gets the same move budget
+            base_action = jnp.where(stop, 0.0, jax.random.uniform(k_base, (2,), minval=-1.0, maxval=1.0))
+            both = jax.tree.map(lambda a, b: jnp.stack([a, b]), s, base)
+            moved = jax.vmap(env.step, in_axes=(None, 0, 0))(world, both, jnp.stack([action, base_action]))
+            s = _select(go, jax.tree.map(lambda a: a[0], moved), s)
+            base = _select(stop, base, jax.tree.map(lambda a: a[1], moved))
+        else:
+            s = _select(go, env.step(world, s, action), s)
+        return (s, nav, base, done), dict(record, pose=pose)
+
+    nav0 = (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0)
+    (_, nav, base, done), rec = jax.lax.scan(body, (state, nav0, state, jnp.bool_(False)),
+                                             (jax.random.split(key, max_moves + 1), jnp.arange(max_moves + 1)))
+    outcome, _, _, moves, replans, first = nav
+    episode = Episode(outcome=outcome, moves=moves, replans=replans, first_plan=first, poses=rec["pose"],
+                      images=rec["image"], believed=rec["believed"], expected=rec["expected"],
+                      actions=rec["action"])
+    if not with_baseline:
+        return episode
+    return episode, done | (jnp.linalg.norm(env.pose(world, base)[:2] - target) <= radius)
+
+
+def random_walk(world: env.World, state: env.EnvState, target: Array, key: Array, max_moves: int = 20,
+                radius: float = 0.1) -> tuple[Array, Array]:
+    """The baseline: random actions (the exploration policy) with an oracle stop the moment
+    the true position is within `radius` of `target` (x, y) -- generous to the baseline.
+    Returns (success, true poses [M + 1, 3])."""
+    def body(carry, k):
+        s, done = carry
+        p = env.pose(world, s)
+        done = done | (jnp.linalg.norm(p[:2] - target) <= radius)
+        action = jax.random.uniform(k, (2,), minval=-1.0, maxval=1.0)
+        s = _select(done, s, env.step(world, s, action))
+        return (s, done), p
+
+    (s, done), poses = jax.lax.scan(body, (state, jnp.bool_(False)), jax.random.split(key, max_moves))
+    final = env.pose(world, s)
+    done = done | (jnp.linalg.norm(final[:2] - target) <= radius)
+    return done, jnp.concatenate([poses, final[None]], axis=0)
