@@ -54,6 +54,8 @@ class Config:
     guide_targets: tuple = ()  # guide legs visit these places in turn; () = every place
     guide_leg_moves: int = 12  # moves per guided leg, each from the centre
     windows: int = 20  # training sub-images per image (Sec. 5.2)
+    window_spread: int = -1  # windows within this many pixels of the centre; -1: anywhere (the paper)
+    train_centre: bool = False  # the first training window is the centre one (the test feature)
     action_seconds: float = 0.5
     image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
     action_noise: float = 0.0
@@ -230,7 +232,7 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
         s = env.reset(world, k_reset)
         image = env.observe(world, s, k_obs)
-        st = learner.learn_image(params, st, features.train_windows(k_win, image, config.windows))
+        st = learner.learn_image(params, st, _train_windows(config, k_win, image))
 
         def move(carry, k):
             s, st, before = carry
@@ -244,7 +246,7 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
             image = env.observe(world, s, k_obs)
             after = features.centre_window(image)
             st, _ = learner.observe_next(params, st, before, action,
-                                         features.train_windows(k_win, image, config.windows), after,
+                                         _train_windows(config, k_win, image), after,
                                          config.place_unit)
             return (s, st, after), (env.pose(world, s), after, action)
 
@@ -259,6 +261,11 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
     trace = Trace(poses=poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
                   actions=actions.reshape(-1, 2))
     return state, trace
+
+
+def _train_windows(config, key, image):
+    spread = None if config.window_spread < 0 else config.window_spread
+    return features.train_windows(key, image, config.windows, spread=spread, include_centre=config.train_centre)
 
 
 def _jitter(pose, key, xy, yaw):

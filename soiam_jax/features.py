@@ -31,11 +31,19 @@ def centre_window(image: Array, size: int = 24) -> Array:
     return window(image, (h - size) // 2, (w - size) // 2, size)
 
 
-def train_windows(key: Array, image: Array, count: int = 20, size: int = 24) -> Array:
-    """The training features: `count` windows at random positions [count, size*size]."""
+def train_windows(key: Array, image: Array, count: int = 20, size: int = 24, spread: int | None = None,
+                  include_centre: bool = False) -> Array:
+    """The training features: `count` windows at random positions [count, size*size],
+    anywhere in the image (the paper), or within `spread` pixels of the centre window;
+    with `include_centre` the first one is the centre window itself (the test feature)."""
     _check(image, size)
     h, w = image.shape
     k_row, k_col = jax.random.split(key)
-    rows = jax.random.randint(k_row, (count,), 0, h - size + 1)
-    cols = jax.random.randint(k_col, (count,), 0, w - size + 1)
+    r0, c0 = (h - size) // 2, (w - size) // 2
+    lo_r, hi_r = (0, h - size) if spread is None else (max(0, r0 - spread), min(h - size, r0 + spread))
+    lo_c, hi_c = (0, w - size) if spread is None else (max(0, c0 - spread), min(w - size, c0 + spread))
+    rows = jax.random.randint(k_row, (count,), lo_r, hi_r + 1)
+    cols = jax.random.randint(k_col, (count,), lo_c, hi_c + 1)
+    if include_centre:
+        rows, cols = rows.at[0].set(r0), cols.at[0].set(c0)
     return jax.vmap(lambda r, c: window(image, r, c, size))(rows, cols)
