@@ -1,0 +1,262 @@
+"""Many seeds of one experiment, in chunks, sharded over devices, checkpointed, resumable.
+
+`run(config, seeds, out)` runs seeds 0..S-1 of `soiam_jax.experiment` in chunks of
+`chunk` seeds. Each chunk is one `jit(vmap(...))` call whose seed axis is sharded over all
+local devices (`NamedSharding` over a 1-D `Mesh`), so the same code uses 1 or 8 GPUs and
+compiles once (the last chunk is padded to the same shape). Seed i's key is
+`fold_in(key(base_seed), i)`, so a seed's result does not depend on the chunking, the
+device count or an interruption. After each chunk its per-seed metrics (JSON) and learned
+memories (orbax, `soiam_jax.checkpoint`) are written; `resume(out)` runs only the chunks
+that are not complete. `results.json`, `results.csv`, a summary table and plots come at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import pathlib
+import platform
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from soiam_jax import checkpoint, experiment, memory, navigate, stats
+
+RATES = ("success", "baseline_success", "path_found")  # pooled over seeds x tasks: Wilson
+MEANS = ("spl", "recall_at_1", "place_clusters", "place_nodes", "action_clusters", "associations",
+         "map_edges", "map_precision", "map_recall", "moves", "replans")
+
+
+def versions() -> dict:
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx", "orbax-checkpoint", "soiam_jax"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def device_info() -> dict:
+    devices = jax.devices()
+    return {"backend": jax.default_backend(), "devices": len(devices), "local_devices": jax.local_device_count(),
+            "device_kind": devices[0].device_kind, "processes": jax.process_count()}
+
+
+def seed_keys(base_seed: int, seeds: np.ndarray) -> jax.Array:
+    """Seed i's key: fold_in(key(base_seed), i), independent of chunking and devices."""
+    base = jax.random.key(base_seed)
+    return jax.vmap(lambda s: jax.random.fold_in(base, s))(jnp.asarray(seeds, jnp.uint32))
+
+
+def seed_rows(metrics: dict, seeds: np.ndarray, seconds_per_seed: float) -> list[dict]:
+    """Per-seed scalar metrics from one chunk's batched metrics (tasks averaged)."""
+    m = {k: np.asarray(v) for k, v in metrics.items()}
+    rows = []
+    for i, seed in enumerate(seeds):
+        outcome = m["outcome"][i]
+        row = {"seed": int(seed), "tasks": int(outcome.shape[0]),
+               "successes": int(m["success"][i].sum()),
+               "baseline_successes": int(m["baseline_success"][i].sum()),
+               "paths_found": int(m["path_found"][i].sum()),
+               "success_rate": float(m["success"][i].mean()),
+               "baseline_success_rate": float(m["baseline_success"][i].mean()),
+               "spl": float(m["spl"][i].mean()),
+               "moves": float(m["moves"][i].mean()), "replans": float(m["replans"][i].mean())}
+        for code, name in enumerate(navigate.OUTCOMES):
+            if code:
+                row[name] = int((outcome == code).sum())
+        for name in ("recall_at_1", "map_precision", "map_recall"):
+            row[name] = float(m[name][i])
+        for name in ("place_clusters", "place_nodes", "action_clusters", "associations", "map_edges"):
+            row[name] = int(m[name][i])
+        row["seconds"] = seconds_per_seed
+        rows.append(row)
+    return rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    """metric -> (value, low, high): Wilson intervals for rates pooled over seeds x tasks,
+    mean ± 1.96 s.e. over seeds for the rest."""
+    out = {}
+    trials = sum(r["tasks"] for r in rows)
+    for name, key in (("success", "successes"), ("baseline_success", "baseline_successes"),
+                      ("path_found", "paths_found")):
+        out[name] = stats.wilson(sum(r[key] for r in rows), trials)
+    for name in MEANS:
+        out[name] = stats.mean_interval([r[name] for r in rows])
+    return out
+
+
+def format_summary(summary: dict, seeds: int, tasks: int) -> str:
+    lines = [f"{'metric':<18} {'value':>9}   95% interval   (seeds: {seeds}, tasks per seed: {tasks})"]
+    for name, (value, low, high) in summary.items():
+        pct = name in RATES
+        fmt = (lambda v: f"{100 * v:8.1f}%") if pct else (lambda v: f"{v:9.3f}")
+        lines.append(f"{name:<18} {fmt(value)}   [{fmt(low).strip()}, {fmt(high).strip()}]")
+    return "\n".join(lines)
+
+
+def _mesh():
+    return Mesh(np.asarray(jax.devices()), ("seeds",))
+
+
+def _padded_chunks(num_seeds: int, chunk: int) -> list[np.ndarray]:
+    return [np.arange(start, min(start + chunk, num_seeds)) for start in range(0, num_seeds, chunk)]
+
+
+def _atomic_json(path: pathlib.Path, obj) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=1))
+    os.replace(tmp, path)
+
+
+def check_out_dir(out: pathlib.Path, resume: bool) -> None:
+    """Fail early, with the path named, when results cannot be written there."""
+    if not resume and (out / "config.json").exists():
+        raise ValueError(f"--out {out} already holds a sweep: resume it with --resume {out} or choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as error:
+        raise ValueError(f"--out {out} is not writable ({error.strerror or error})") from None
+
+
+def _chunk_size(chunk: int, devices: int) -> int:
+    return int(math.ceil(chunk / devices) * devices)
+
+
+def _cluster_positions(state, trace, unit: str) -> dict:
+    """Mean true (x, y) of the exploration images of each place, for drawing the map."""
+    labels = np.asarray(memory.place_labels(state.places, unit))[np.asarray(memory.predict(state.places, trace.centre)[0])]
+    poses = np.asarray(trace.poses)
+    return {int(c): tuple(poses[labels == c, :2].mean(axis=0)) for c in np.unique(labels) if c >= 0}
+
+
+def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: int = 64, base_seed: int = 0,
+        progress: bool = True, resume: bool = False) -> dict:
+    """Run (or finish) a sweep into `out`; returns the results dict written to results.json."""
+    out = pathlib.Path(out)
+    if seeds < 1:
+        raise ValueError(f"--seeds must be at least 1, got {seeds}")
+    if chunk < 1:
+        raise ValueError(f"--chunk must be at least 1, got {chunk}")
+    check_out_dir(out, resume)
+    world = experiment.load_world(config)
+    tasks = config.tasks_for(world)
+    mesh = _mesh()
+    chunk = _chunk_size(min(chunk, seeds), mesh.size)
+    if not resume:
+        checkpoint.write_config(out, config, {"seeds": seeds, "chunk": chunk, "base_seed": base_seed,
+                                              "versions": versions(), "device": device_info()})
+    (out / "chunks").mkdir(exist_ok=True)
+    plan = _padded_chunks(seeds, chunk)
+    done = set(checkpoint.completed_chunks(out)) & {i for i in range(len(plan)) if (out / "chunks" / f"{i:05d}.json").exists()}
+    todo = [i for i in range(len(plan)) if i not in done]
+
+    _, fn = experiment.compile_run(config, world)
+    sharding = NamedSharding(mesh, PartitionSpec("seeds"))
+    timing = {"compile_s": 0.0, "run_s": 0.0}
+    compiled = None
+    bar = None
+    if progress and todo:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=sum(len(plan[i]) for i in todo), unit="seed", desc="seeds")
+    example = None
+    for index in todo:
+        ids = plan[index]
+        padded = np.concatenate([ids, np.full(chunk - len(ids), ids[-1])])
+        keys = jax.device_put(seed_keys(base_seed, padded), sharding)
+        if compiled is None:
+            t0 = time.perf_counter()
+            compiled = fn.lower(keys).compile()
+            timing["compile_s"] = time.perf_counter() - t0
+            if bar is not None:
+                bar.write(f"compiled in {timing['compile_s']:.1f} s ({mesh.size} device(s), {chunk} seeds per call)")
+        t0 = time.perf_counter()
+        result = jax.block_until_ready(compiled(keys))
+        seconds = time.perf_counter() - t0
+        timing["run_s"] += seconds
+        real = len(ids)
+        host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map")})
+        rows = seed_rows(host["metrics"], ids, seconds / real)
+        _atomic_json(out / "chunks" / f"{index:05d}.json", {"chunk": index, "seeds": ids.tolist(), "rows": rows,
+                                                             "seconds": seconds})
+        checkpoint.save_chunk(out, index, overwrite=True, tree={"state": host["state"], "map": host["map"], "seeds": ids.astype(np.int32),
+                                           "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))})
+        if example is None:
+            trace = jax.tree.map(lambda a: np.asarray(a)[0], result["trace"])
+            state0 = jax.tree.map(lambda a: a[0], host["state"])
+            example = {"map": jax.tree.map(lambda a: a[0], host["map"]), "seed": int(ids[0]),
+                       "positions": _cluster_positions(state0, trace, config.place_unit)}
+        if bar is not None:
+            bar.update(real)
+            bar.set_postfix(seeds_per_s=f"{real / seconds:.2f}")
+    if bar is not None:
+        bar.close()
+    return finish(out, config, tasks, timing, example)
+
+
+def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None = None) -> dict:
+    """Gather every chunk's rows (ordered by seed) into results.json / results.csv / plots."""
+    meta = checkpoint.read_meta(out)
+    rows = []
+    for path in sorted((out / "chunks").glob("*.json")):
+        rows.extend(json.loads(path.read_text())["rows"])
+    rows.sort(key=lambda r: r["seed"])
+    seeds = [r["seed"] for r in rows]
+    if seeds != list(range(meta["seeds"])):
+        raise RuntimeError(f"{out}: expected seeds 0..{meta['seeds'] - 1}, found {len(seeds)} rows")
+    summary = summarize(rows)
+    results = {"config": dataclasses.asdict(config), "tasks": [f"{a[0]}:{a[1]}>{b[0]}:{b[1]}" for a, b in tasks],
+               "seeds": meta["seeds"], "chunk": meta["chunk"], "base_seed": meta["base_seed"],
+               "versions": versions(), "device": device_info(), "timing": timing,
+               "summary": {k: {"value": v[0], "low": v[1], "high": v[2]} for k, v in summary.items()},
+               "per_seed": rows}
+    _atomic_json(out / "results.json", results)
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    results["plots"] = plots(out, rows, example)
+    results["table"] = format_summary(summary, len(rows), rows[0]["tasks"])
+    return results
+
+
+def plots(out: pathlib.Path, rows: list[dict], example: dict | None) -> list[str]:
+    """success per seed, the distribution of clusters, one learned map (if matplotlib)."""
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:
+        return []
+    from soiam_jax import plot
+
+    written = []
+    fig = Figure(figsize=(11, 3.4))
+    ax1, ax2, ax3 = fig.subplots(1, 3)
+    seeds = [r["seed"] for r in rows]
+    ax1.bar(seeds, [r["success_rate"] for r in rows], color="tab:blue", label="SOIAM navigator")
+    ax1.plot(seeds, [r["baseline_success_rate"] for r in rows], "k.", label="random walk")
+    ax1.set(xlabel="seed", ylabel="success rate", ylim=(0, 1.05), title="success per seed")
+    ax1.legend(fontsize=7, frameon=False)
+    ax2.hist([r["place_clusters"] for r in rows], bins=20, color="tab:gray")
+    ax2.set(xlabel="image clusters", ylabel="seeds", title="image clusters per seed")
+    if example is not None:
+        plot.draw_map(example["map"], ax3, positions=example["positions"],
+                      title=f"map of seed {example['seed']} (at true positions)")
+    else:
+        ax3.axis("off")
+    fig.tight_layout()
+    fig.savefig(out / "summary.png", dpi=110)
+    written.append(str(out / "summary.png"))
+    return written
