@@ -8,6 +8,14 @@ over it and the world, then `jax.jit(jax.vmap(...))` over keys; every seed share
 compilation. Several training phases (Experiment 2) continue from the previous memories:
 `explore` takes and returns the learner state.
 
+Defaults that deviate from the paper (measured on exp1_blocks, guide, 96 moves, 8 seeds,
+spawn>place; random-walk baseline ~3%): places are single nodes (`place_unit="node"`), no
+node deletion (`et_max`), and robot and goal localize among nodes of map places only
+(`localize_on_map`, see `soiam_jax.navigate`); with the paper's rules every run ended
+NO_PATH (0/32). `hypotheses` / `goal_hypotheses` > 1 (multi-hypothesis localization) are
+available but did not help there: a goal set of the 3 nearest nodes of the goal image holds
+generic centre views, so runs "arrived" at the start.
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
@@ -53,6 +61,8 @@ class Config:
     policy: str = "random"  # "random" (Sec. 5.2) or "guide" (Experiment 4)
     guide_targets: tuple = ()  # guide legs visit these places in turn; () = every place
     guide_leg_moves: int = 12  # moves per guided leg, each from the centre
+    guide_arrive: float = 0.035  # the guide stops a leg this close (m) to the place's site (> half a move:
+    # it cannot step over); 0.08 left legs ~5 cm short, and their views missed the goal image's node
     windows: int = 20  # training sub-images per image (Sec. 5.2)
     window_spread: int = -1  # windows within this many pixels of the centre; -1: anywhere (the paper)
     train_centre: bool = False  # the first training window is the centre one (the test feature)
@@ -60,10 +70,11 @@ class Config:
     image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
     action_noise: float = 0.0
     rules: str = "soinn"  # memory rules: "soinn" (Params.soinn()) or "literal" (the paper's)
-    place_unit: str = "cluster"  # places of the map: memory clusters (the paper) or single nodes
+    place_unit: str = "node"  # places of the map: memory clusters (the paper) or single nodes; with
+    # the SOINN rules the views chain into one giant cluster, so cluster places cannot tell places apart
     age_max: int = 50
-    et_max: int = 50
-    place_capacity: int = 256
+    et_max: int = 1_000_000  # no node deletion: deleting isolated nodes drops their associations
+    place_capacity: int = 512
     action_capacity: int = 64
     assoc_capacity: int = 512
     age_threshold: int = 1
@@ -71,6 +82,9 @@ class Config:
     goal_by: str = "image"  # goals given as the image seen at the place, or as its word
     nav_moves: int = 20
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
+    hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
+    goal_hypotheses: int = 1  # goal places: the k nearest nodes of the goal image (1 = the paper)
+    localize_on_map: bool = True  # localize (robot and goal) among nodes of map places only (not the paper)
     success_radius: float = 0.1
     start_jitter: float = 0.02
     queries_per_place: int = 4
@@ -88,10 +102,11 @@ class Config:
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("explore_moves", "guide_leg_moves", "windows", "place_capacity", "action_capacity",
-                     "assoc_capacity", "nav_moves", "queries_per_place", "age_max", "et_max"):
+                     "assoc_capacity", "nav_moves", "queries_per_place", "age_max", "et_max",
+                     "hypotheses", "goal_hypotheses"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("action_seconds", "sigma", "success_radius"):
+        for name in ("action_seconds", "sigma", "success_radius", "guide_arrive"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
         for name in ("image_noise", "action_noise", "start_jitter"):
@@ -241,7 +256,7 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
             if config.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
-                action = policies.guide_action(pose, target, clockwise)
+                action = policies.guide_action(pose, target, clockwise, arrive=config.guide_arrive)
             s = env.step(world, s, action)
             image = env.observe(world, s, k_obs)
             after = features.centre_window(image)
@@ -309,7 +324,8 @@ def _views(world: env.World, config: Config, key: Array, starts: Array, from_spa
                  starts=jax.tree.map(lambda a: a[p + p * b + p * q:], states))
 
 
-def goal_clusters(world: env.World, config: Config, places: memory.MemoryState, views: Views) -> Array:
+def goal_clusters(world: env.World, config: Config, places: memory.MemoryState, views: Views,
+                  among: Array | None = None) -> Array:
     """The cluster of every place of the world [P], -1 if it is off the map.
 
     `goal_by="image"`: the image seen at the site, localized. `"word"`: the word was bound
@@ -317,7 +333,7 @@ def goal_clusters(world: env.World, config: Config, places: memory.MemoryState, 
     words = tuple(world.places)
     labels = memory.place_labels(places, config.place_unit)
     if config.goal_by == "image":
-        return jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels)[0])(views.goal)
+        return jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels, among)[0])(views.goal)
     lexicon = symbols.init(words, slots_per_word=8, dim=places.dim)
     for i in range(len(words)):
         lexicon = symbols.bind_index(lexicon, i, places, views.bind[i])
@@ -368,18 +384,28 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     goal_is_train = jnp.asarray([g[0] == "train" for _, g in pairs])
     goal_index = jnp.asarray([g[1] for _, g in pairs], jnp.int32)
     views = _views(world, config, k_views, start_poses, from_spawn)
-    clusters_of_place = goal_clusters(world, config, state.places, views)
     labels = memory.place_labels(state.places, config.place_unit)
-    train_goal = jax.vmap(lambda x: localize.localize(state.places, x, config.sigma, labels)[0])(
+    among = localize.on_map(the_map.cost, labels) if config.localize_on_map else None
+    clusters_of_place = goal_clusters(world, config, state.places, views, among)
+    train_goal = jax.vmap(lambda x: localize.localize(state.places, x, config.sigma, labels, among)[0])(
         trace.centre[goal_index])
     goals = jnp.where(goal_is_train, train_goal, clusters_of_place[jnp.minimum(goal_index, len(words) - 1)])
     targets = jnp.where(goal_is_train[:, None], trace.poses[goal_index, :2],
                         sites[jnp.minimum(goal_index, len(words) - 1), :2])
+    # The goal as a set of places: the k nearest nodes of the goal image (k = 1: its place).
+    goal_image = jnp.where(goal_is_train[:, None], trace.centre[goal_index],
+                           views.goal[jnp.minimum(goal_index, len(words) - 1)])
+    near_goal = jax.vmap(lambda x: localize.candidates(state.places, x, config.sigma, labels,
+                                                       config.goal_hypotheses, among))(goal_image)
+    one_goal = jnp.arange(state.places.capacity)[None, :] == goals[:, None]
+    by_image = goal_is_train | (config.goal_by == "image")
+    goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, one_goal)
 
-    def task(start, goal, target, k):
+    def task(start, goal, goal_mask, target, k):
         result = navigate.run(world, state.places, the_map, start, goal, k, config.nav_moves, config.sigma,
                               baseline_target=target if config.baseline else None, radius=config.success_radius,
-                              labels=memory.place_labels(state.places, config.place_unit))
+                              labels=labels, goal_mask=goal_mask, hypotheses=config.hypotheses,
+                              among=among)
         episode, base_success = result if config.baseline else (result, jnp.bool_(False))
         episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         final = episode.poses[-1]
@@ -392,7 +418,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
                              path_length=driven, baseline_success=base_success)
 
-    episodes, per_task = jax.vmap(task)(views.starts, goals, targets, jax.random.split(k_tasks, len(pairs)))
+    episodes, per_task = jax.vmap(task)(views.starts, goals, goal_masks, targets,
+                                                  jax.random.split(k_tasks, len(pairs)))
     precision, recall = _map_quality(the_map, state.places, trace, config.place_unit)
     metrics = dict(
         per_task,

@@ -6,6 +6,8 @@ association q ∧ a → f with age ≥ `age_threshold` links the two clusters. T
 the dominant association, the oldest one, and its action: the prototype (Eq. 13) of that
 association's action cluster, an (L, R) wheel command. Shortest paths use Dijkstra on the
 dense cost matrix; with the default unit costs this reduces to breadth-first search.
+`plan_multi` / `shortest_path_multi` plan from a set of possible current places to a set of
+goal places (all sources at distance 0), for multi-hypothesis localization.
 """
 
 from __future__ import annotations
@@ -95,8 +97,19 @@ def shortest_path(cost: Array, src: Array, dst: Array):
     n = cost.shape[0]
     src = jnp.asarray(src, jnp.int32)
     dst = jnp.asarray(dst, jnp.int32)
-    inside = (src >= 0) & (src < n) & (dst >= 0) & (dst < n)
-    dist0 = jnp.full((n,), jnp.inf, cost.dtype).at[src].set(0.0, mode="drop")
+    slots = jnp.arange(n)
+    return shortest_path_multi(cost, slots == src, slots == dst)
+
+
+def shortest_path_multi(cost: Array, sources: Array, targets: Array):
+    """Multi-source, multi-target Dijkstra on a dense [N, N] cost matrix: the shortest path
+    from any node with `sources` [N] bool to any node with `targets` [N] bool (all sources
+    start at distance 0; the nearest target wins, ties to the smallest id). Same returns
+    as `shortest_path`; no source or no reachable target gives reachable=False."""
+    n = cost.shape[0]
+    sources = jnp.asarray(sources, bool)
+    targets = jnp.asarray(targets, bool)
+    dist0 = jnp.where(sources, 0.0, jnp.inf).astype(cost.dtype)
 
     def relax(_, carry):
         dist, done, prev = carry
@@ -108,9 +121,11 @@ def shortest_path(cost: Array, src: Array, dst: Array):
                 jnp.where(better, u, prev).astype(jnp.int32))
 
     dist, _, prev = jax.lax.fori_loop(0, n, relax, (dist0, jnp.zeros((n,), bool), jnp.full((n,), -1, jnp.int32)))
-    reachable = inside & jnp.isfinite(dist[jnp.clip(dst, 0, n - 1)])
+    to_target = jnp.where(targets, dist, jnp.inf)
+    dst = jnp.argmin(to_target).astype(jnp.int32)
+    reachable = jnp.isfinite(to_target[dst])
 
-    # Walk back from dst along prev, writing the path reversed, then flip it in place.
+    # Walk back from dst along prev (a source has no prev), writing the path reversed, then flip it.
     def back(carry):
         k, node, rev = carry
         return k + 1, prev[node], rev.at[k].set(node)
@@ -119,15 +134,27 @@ def shortest_path(cost: Array, src: Array, dst: Array):
                                      (jnp.int32(0), jnp.where(reachable, dst, -1), jnp.full((n,), -1, jnp.int32)))
     k = jnp.arange(n)
     nodes = jnp.where(k < num, rev[jnp.clip(num - 1 - k, 0, n - 1)], -1)
-    return nodes, num, reachable, jnp.where(reachable, dist[jnp.clip(dst, 0, n - 1)], jnp.inf)
+    return nodes, num, reachable, jnp.where(reachable, to_target[dst], jnp.inf)
 
 
 def plan(the_map: Map, src: Array, dst: Array) -> Plan:
     """Sec. 4.3.2: the shortest place sequence from cluster src to cluster dst and, for each
     fragment, the association (and action) linking it to the next place; the last
     fragment's association has the goal as its to-place."""
-    nodes, num, reachable, _ = shortest_path(the_map.cost, src, dst)
-    reachable = reachable & the_map.places[jnp.clip(src, 0, None)] & the_map.places[jnp.clip(dst, 0, None)]
+    c = the_map.cost.shape[0]
+    slots = jnp.arange(c)
+    src, dst = jnp.asarray(src, jnp.int32), jnp.asarray(dst, jnp.int32)
+    return plan_multi(the_map, slots == src, slots == dst)
+
+
+def plan_multi(the_map: Map, sources: Array, targets: Array) -> Plan:
+    """`plan` from any of several possible current places `sources` [C] bool to any of
+    several goal places `targets` [C] bool (multi-hypothesis localization; a deviation from
+    the paper's single nearest node, see `soiam_jax.navigate`). With one source and one
+    target it is `plan`."""
+    sources = jnp.asarray(sources, bool) & the_map.places
+    targets = jnp.asarray(targets, bool) & the_map.places
+    nodes, num, reachable, _ = shortest_path_multi(the_map.cost, sources, targets)
     num = jnp.where(reachable, num, 0)
     nodes = jnp.where(reachable, nodes, -1)
     k = jnp.arange(nodes.shape[0])

@@ -11,6 +11,16 @@ there; failing to localize stops the run. Every run ends with a recorded outcome
     LOST         localization failed (the image is off the map)
     OUT_OF_MOVES the move budget ran out first
 
+Deviations from the paper, each behind an argument whose default is the paper's rule
+(measured on exp1_blocks with the guide; see `soiam_jax.experiment.Config`):
+- `among` (`localize.on_map`): localize to the nearest node *of a map place* rather than
+  of the whole memory. Raw-pixel nodes far outnumber the places that associations link
+  (hundreds of nodes, ~30 edges after 96 moves); the nearest node of the start or goal
+  view is then mostly a node with no edge at all, so every run ended NO_PATH.
+- `hypotheses` / `goal_mask`: several possible current places (the k nearest nodes that
+  pass σ_r) and a goal given as a set of places; planning starts from all of them at once
+  (`graph.plan_multi`) and an arrival counts when the expected place is among them.
+
 Whether it *really* got there is judged by the caller from the simulator's ground truth
 (`soiam_jax.experiment`), never from this belief. Pure: one `lax.scan` over a fixed move
 budget, vmappable over tasks and seeds (finished runs stop moving).
@@ -58,22 +68,32 @@ def _empty_plan(c: int, action_dim: int) -> graph.Plan:
                       assoc_index=jnp.full((c,), -1, jnp.int32), reachable=jnp.bool_(False))
 
 
-def _decide(places, labels, the_map, goal, max_moves, sigma, carry, image):
+def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, carry, image):
     """One navigation decision from the image just taken: localize, check the arrival,
-    replan if needed, and pick the next action (zero once the run has ended)."""
+    replan if needed, and pick the next action (zero once the run has ended).
+
+    With `hypotheses` = k > 1 the robot's possible places are the k nearest nodes that pass
+    the σ_r check (`localize.candidates`): arrival is confirmed when the expected place is
+    among them, and a replan starts from all of them at once (`graph.plan_multi`). The
+    goal is a set of places too (`goal_mask`); the run ends REACHED when the nearest node's
+    place is in it. k = 1 with a one-place goal is the paper's rule."""
     outcome, plan, fragment, moves, replans, first = carry
     c = places.capacity
     running = outcome == RUNNING
-    here, _, ok = localize.localize(places, features.centre_window(image), sigma, labels)
+    x = features.centre_window(image)
+    here, _, _ = localize.localize(places, x, sigma, labels, among)
+    possible = localize.candidates(places, x, sigma, labels, hypotheses, among)
+    ok = jnp.any(possible)
+    at_goal = (here >= 0) & goal_mask[jnp.maximum(here, 0)]
     expected = jnp.where(fragment < plan.num_nodes, plan.nodes[jnp.clip(fragment, 0, c - 1)], -1)
-    on_plan = ok & (here == expected) & (moves > 0)
-    fresh = graph.plan(the_map, jnp.maximum(here, 0), goal)
+    on_plan = ok & (expected >= 0) & possible[jnp.maximum(expected, 0)] & (moves > 0)
+    fresh = graph.plan_multi(the_map, possible, goal_mask)
     plan = _select(running & ~on_plan, fresh, plan)
     fragment = jnp.where(running & ~on_plan, 0, fragment)
-    replans = replans + (running & ok & (here != goal) & ~on_plan & (moves > 0)).astype(jnp.int32)
+    replans = replans + (running & ok & ~at_goal & ~on_plan & (moves > 0)).astype(jnp.int32)
     first = _select(running & (moves == 0), fresh, first)
     outcome = jnp.where(running & ~ok, LOST,
-              jnp.where(running & (here == goal), REACHED,
+              jnp.where(running & at_goal, REACHED,
               jnp.where(running & ~plan.reachable, NO_PATH, outcome)))
     go = outcome == RUNNING
     budget_left = moves < max_moves
@@ -87,7 +107,8 @@ def _decide(places, labels, the_map, goal, max_moves, sigma, carry, image):
 
 def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state: env.EnvState,
         goal: Array, key: Array, max_moves: int = 20, sigma: float | Array = 2.0,
-        baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None):
+        baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None,
+        goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None):
     """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
     most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
     `labels` [C] are the map's place labels (default: the memory's clusters; pass
@@ -95,11 +116,19 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
 
     With `baseline_target` (x, y), a second robot starting from the same state runs the
     random-walk baseline (`random_walk`) in the same scan (one physics step per move for
-    both, which halves compilation), and `(episode, baseline_success)` is returned."""
+    both, which halves compilation), and `(episode, baseline_success)` is returned.
+
+    `goal_mask` [C] bool gives the goal as a set of places (default: `goal` alone) and
+    `hypotheses` the number of nearest nodes kept as possible places (`_decide`); `among`
+    [C] bool restricts localization to those nodes (`localize.on_map`)."""
     goal = jnp.asarray(goal, jnp.int32)
     plan0 = _empty_plan(places.capacity, the_map.action.shape[-1])
     labels = memory.clusters(places) if labels is None else labels
-    decide = functools.partial(_decide, places, labels, the_map, goal, max_moves, sigma)
+    if goal_mask is None:
+        goal_mask = jnp.arange(places.capacity) == goal
+    goal_mask = jnp.asarray(goal_mask, bool)
+    decide = functools.partial(_decide, places, labels, the_map, goal_mask, max_moves, sigma, int(hypotheses),
+                               among)
     with_baseline = baseline_target is not None
     target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
 

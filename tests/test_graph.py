@@ -57,3 +57,55 @@ def test_shortest_path_vmaps_over_graphs():
         single = graph.shortest_path(jnp.asarray(costs[i]), 0, 5)
         for a, b in zip(out, single):
             np.testing.assert_array_equal(np.asarray(a)[i], np.asarray(b))
+
+
+@pytest.mark.parametrize("unit", [True, False])
+def test_multi_source_multi_target_matches_networkx(unit):
+    """Multi-hypothesis planning: the shortest path from any source to any target equals
+    networkx's with a super-source (0-cost edges to every source) and super-sink."""
+    rng = np.random.default_rng(11 + unit)
+    n = 40
+    sp = jax.jit(graph.shortest_path_multi)
+    reachable = unreachable = 0
+    for _ in range(40):
+        cost = random_costs(rng, n, 0.03, unit)
+        sources, targets = rng.random(n) < 0.05, rng.random(n) < 0.05
+        g = to_networkx(cost)
+        g.add_edges_from((("S", int(i)) for i in np.nonzero(sources)[0]), weight=0.0)
+        g.add_edges_from(((int(j), "T") for j in np.nonzero(targets)[0]), weight=0.0)
+        nodes, num, ok, total = sp(jnp.asarray(cost), jnp.asarray(sources), jnp.asarray(targets))
+        nodes, num = np.asarray(nodes), int(num)
+        if g.has_node("S") and g.has_node("T") and nx.has_path(g, "S", "T"):
+            reachable += 1
+            best = nx.shortest_path_length(g, "S", "T", weight="weight")
+            assert bool(ok)
+            np.testing.assert_allclose(float(total), best, rtol=1e-5, atol=1e-6)
+            path = nodes[:num]
+            assert sources[path[0]] and targets[path[-1]] and (nodes[num:] == -1).all()
+            np.testing.assert_allclose(cost[path[:-1], path[1:]].sum(), best, rtol=1e-5, atol=1e-6)
+        else:
+            unreachable += 1
+            assert not bool(ok) and num == 0 and (nodes == -1).all() and np.isinf(float(total))
+    assert reachable > 5 and unreachable > 5
+
+
+def test_plan_multi_with_one_source_and_target_is_plan():
+    rng = np.random.default_rng(3)
+    c = 16
+    cost = random_costs(rng, c, 0.2, True)
+    edges = np.isfinite(cost)
+    the_map = graph.Map(cost=jnp.asarray(cost), assoc_index=jnp.asarray(np.where(edges, 1, -1), jnp.int32),
+                        support=jnp.asarray(edges, jnp.int32),
+                        action=jnp.asarray(rng.normal(size=(c, c, 2)) * edges[..., None], jnp.float32),
+                        places=jnp.asarray(rng.random(c) < 0.9))
+    slots = np.arange(c)
+    for src, dst in rng.integers(0, c, (30, 2)):
+        one = graph.plan(the_map, src, dst)
+        multi = graph.plan_multi(the_map, jnp.asarray(slots == src), jnp.asarray(slots == dst))
+        for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(multi)):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    two = graph.plan_multi(the_map, jnp.asarray((slots == 0) | (slots == 1)), jnp.asarray(slots == 5))
+    best = min((graph.plan(the_map, s, 5) for s in (0, 1)), key=lambda p: (not bool(p.reachable), int(p.num_nodes)))
+    assert bool(two.reachable) == bool(best.reachable)
+    if bool(two.reachable):
+        assert int(two.num_nodes) == int(best.num_nodes) and int(two.nodes[0]) in (0, 1)
