@@ -1,0 +1,107 @@
+"""Small versions of the paper's experiments, run as CI tests (few seeds, short exploration).
+
+They check what the pipeline must guarantee whatever the learning achieves: every task
+ends with a recorded outcome; success is the simulator's ground truth (recomputed here from
+the true poses); one compilation serves every seed; the same key gives the same result;
+Experiment 2's second phase continues from the first one's memories; Experiment 3's
+commands parse and its words name places of the map. The learning results themselves
+(success against the random-walk baseline) are measured in results/REPORT.md and printed
+here; the README says why they are low.
+"""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+
+from soiam_jax import experiment, navigate, symbols
+
+TINY = dict(explore_moves=24, guide_leg_moves=12, nav_moves=6, queries_per_place=1)
+
+
+def _check_outcomes_and_ground_truth(world, config, out):
+    m = jax.tree.map(np.asarray, out["metrics"])
+    assert set(np.unique(m["outcome"])) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST,
+                                            navigate.OUT_OF_MOVES}
+    poses = np.asarray(out["episodes"].poses)  # [S, T, M + 1, 3]
+    pairs = config.tasks_for(world)
+    words = tuple(world.places)
+    for t, (_, (kind, index)) in enumerate(pairs):
+        if kind != "place":
+            continue
+        goal = np.asarray(world.places[words[index]][:2])
+        final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
+        np.testing.assert_array_equal(m["success"][:, t], final <= config.success_radius)
+    moved = np.linalg.norm(np.diff(poses[..., :2], axis=-2), axis=-1).sum(-1)
+    np.testing.assert_allclose(m["path_length"], moved, rtol=1e-5, atol=1e-6)
+    assert (m["spl"] <= 1 + 1e-6).all() and (m["spl"][~m["success"]] == 0).all()
+    return m
+
+
+@pytest.fixture(scope="module")
+def exp4():
+    """Experiment 4's setting in the Experiment 1 room: guided training, goals by place."""
+    config = experiment.Config(policy="guide", **TINY)
+    world, fn = experiment.compile_run(config)
+    keys = jax.random.split(jax.random.key(0), 3)
+    return config, world, fn, keys, fn(keys)
+
+
+def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(exp4):
+    config, world, fn, keys, out = exp4
+    m = _check_outcomes_and_ground_truth(world, config, out)
+    print("exp4 tiny: success", m["success"].mean(), "baseline", m["baseline_success"].mean(),
+          "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
+    again = fn(keys)  # same keys, same results
+    for name in ("outcome", "success", "place_nodes", "associations", "map_edges"):
+        np.testing.assert_array_equal(np.asarray(again["metrics"][name]), m[name])
+    fn(jax.random.split(jax.random.key(1), 3))  # other seeds: no new compilation
+    assert fn._cache_size() == 1
+    assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
+    # The guide reaches the blocks' places: exploration images were taken within the radius.
+    assert (m["recall_at_1"] >= 0).all()
+
+
+def test_exp2_second_phase_continues_from_the_first():
+    config = dataclasses.replace(experiment.Config(**TINY), tasks=("one>two",))
+    phase1, phase2, test_world = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2", "exp2_open"))
+
+    @jax.jit
+    def both(key):
+        k1, k2, k3, k4 = jax.random.split(key, 4)
+        s1, t1 = experiment.explore(phase1, config, k1, experiment.init_state(config))
+        after1 = experiment.evaluate(test_world, config, k3, s1, t1)["metrics"]
+        s2, t2 = experiment.explore(phase2, config, k2, s1)
+        after2 = experiment.evaluate(test_world, config, k4, s2, t2)["metrics"]
+        return s1, s2, t1, t2, after1, after2
+
+    s1, s2, t1, t2, after1, after2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
+    # Phase 1 never crosses the red wall at x = 0.2, phase 2 never the blue one at x = -0.2.
+    assert (np.asarray(t1.poses)[..., 0] < 0.2).all() and (np.asarray(t2.poses)[..., 0] > -0.2).all()
+    # Phase 2 keeps phase 1's nodes and adds its own (no deletion by default).
+    alive1, alive2 = np.asarray(s1.places.alive), np.asarray(s2.places.alive)
+    assert (alive2 >= alive1).all() and (alive2.sum(-1) > alive1.sum(-1)).all()
+    for m in (after1, after2):
+        assert set(np.unique(np.asarray(m["outcome"]))) <= {1, 2, 3, 4}
+    print("exp2 tiny: path found after phase 1", np.asarray(after1["path_found"]).ravel(),
+          "after phase 2", np.asarray(after2["path_found"]).ravel())
+
+
+def test_exp3_commands_parse_and_words_name_map_places():
+    words = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
+    tasks = []
+    for command in ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four"):
+        start, goal = symbols.parse_command(command, words)
+        tasks.append(f"{start}>{goal}")
+    assert tasks == ["ichi>ni", "san>yon", "one>two", "three>four"]
+    config = experiment.Config(scene="exp3_symbols", policy="guide", goal_by="word", tasks=tuple(tasks),
+                               guide_targets=("one", "two", "three", "four"), **TINY)
+    world, fn = experiment.compile_run(config)
+    out = fn(jax.random.split(jax.random.key(0), 2))
+    m = _check_outcomes_and_ground_truth(world, config, out)
+    names = tuple(world.places)
+    goal = np.asarray(m["place_of_goal"])  # [S, P] the place each word names now
+    # Every word was bound to views of its block and names a place of the memory now.
+    assert (goal[:, [names.index(w) for w in words]] >= 0).all()
+    print("exp3 tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
