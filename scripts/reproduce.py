@@ -93,6 +93,8 @@ def parse(argv):
     p.add_argument("--no-robustness", action="store_true", help="skip the extra noise runs of Exp 1")
     p.add_argument("--no-gif", action="store_true", help="skip the GIFs")
     p.add_argument("--threads", type=int, default=2, help="compile threads (default 2)")
+    p.add_argument("--report-only", action="store_true",
+                   help="rewrite REPORT.md from the results.json in --out, running nothing")
     p.add_argument("--no-export-cache", action="store_true",
                    help="always trace the programs (do not load or save them with jax.export)")
     return p.parse_args(argv)
@@ -397,6 +399,14 @@ def pooled(metrics, columns=None):
             "outcomes": outcome_counts(np.asarray(metrics["outcome"])[:, cols])}
 
 
+def extent(trace_poses):
+    """Per seed: the farthest true distance (m) of an exploration image from the first one."""
+    import numpy as np
+
+    p = np.asarray(trace_poses)[..., :2]
+    return mean_ci(np.linalg.norm(p - p[:, :1], axis=-1).max(axis=1))
+
+
 def memory_stats(metrics):
     return {k: mean_ci(metrics[k]) for k in ("place_clusters", "place_nodes", "action_clusters", "associations",
                                              "map_edges", "recall_at_1", "map_precision", "map_recall")}
@@ -604,7 +614,7 @@ def fig_rates(path, groups, title, paper_line=None, ylabel="rate"):
     import numpy as np
 
     series = list(groups[0][1])
-    fig = _fig(max(5.0, 1.2 * len(groups) + 2), 3.4)
+    fig = _fig(max(6.5, 1.5 * len(groups) + 2), 3.4)
     ax = fig.add_subplot(1, 1, 1)
     width = 0.8 / len(series)
     colours = ["tab:blue", "tab:orange", "0.6", "tab:green", "tab:red"]
@@ -741,6 +751,20 @@ def main(argv=None) -> int:
         print(f"error: --out {out} is not writable ({error})", file=sys.stderr)
         return 2
 
+    if args.report_only:
+        from soiam_jax import experiment
+
+        try:
+            saved = json.loads((out / "results.json").read_text())
+        except (OSError, ValueError) as error:
+            print(f"error: --report-only needs {out / 'results.json'} ({error})", file=sys.stderr)
+            return 2
+        fields = {f.name for f in dataclasses.fields(experiment.Config)}
+        configs = {k: experiment.Config(**{f: v for f, v in c.items() if f in fields})
+                   for k, c in saved["configs"].items()}
+        print(write_report(out, saved, configs).split("## Experiment 1")[0])
+        return 0
+
     wall0 = time.perf_counter()
     import jax
     import jax.numpy as jnp
@@ -760,7 +784,9 @@ def main(argv=None) -> int:
         worlds, configs = {}, {}
         if "exp1" in only:
             w = experiment.load_world(base, "exp1_blocks")
-            tasks = tuple(f"train:0>train:{k}" for k in PAPER_GOAL_IMAGES) + tuple(f"spawn>{p}" for p in w.places)
+            tasks = tuple(f"train:0>train:{k}" for k in PAPER_GOAL_IMAGES)
+            if not args.quick:  # beyond the paper's Fig. 12: spawn -> each block, goal by image
+                tasks += tuple(f"spawn>{p}" for p in w.places)
             configs["exp1"] = make(scene="exp1_blocks", policy="random", explore_moves=sizes["exp1"], tasks=tasks)
             if not args.quick:  # the paper's 40 images x 20 windows = 800 sub-images (one more program)
                 configs["exp1_40"] = dataclasses.replace(configs["exp1"], explore_moves=39)
@@ -905,7 +931,7 @@ def main(argv=None) -> int:
                 "memory": memory_stats(m1), "cluster_sizes": size_summary(sizes1),
                 "cluster_sizes_40_images": size_summary(sizes40) if sizes40 else None, "per_seed_clusters": sizes1,
                 "per_seed_clusters_40_images": [{k: v for k, v in r.items() if k != "sizes"} for r in sizes40 or []],
-                "images": n_img, "sub_images": n_img * c1.windows,
+                "images": n_img, "sub_images": n_img * c1.windows, "extent_m": extent(tr1h.poses),
                 "summary": {k: list(v) for k, v in sweep.summarize(rows1).items()}, "per_seed": rows1}
         results["experiments"]["exp1"] = exp1
         results["timing"]["exp1"] = {"explore_learn_s": t_explore, "evaluate_s": t_eval, "build_map_s": t_map,
@@ -957,6 +983,7 @@ def main(argv=None) -> int:
                 "after_phase1": {"per_task": task_table(m21, c2.tasks), "memory": memory_stats(m21)},
                 "after_phase2": {"per_task": task_table(m22, c2.tasks), "memory": memory_stats(m22)},
                 "phase1_max_x": mean_ci(max_x1), "phase2_min_x": mean_ci(min_x2),
+                "extent_m": {"phase1": extent(t1h.poses), "phase2": extent(t2h.poses)},
                 "phase1_nearest_to_two_m": mean_ci(nearest_two),
                 "phase2_nearest_to_one_m": mean_ci(np.linalg.norm(t2h.poses[:, :, :2] - site_one, axis=-1).min(axis=1))}
         results["experiments"]["exp2"] = exp2
@@ -991,6 +1018,7 @@ def main(argv=None) -> int:
         m_ = to_host(r_["metrics"])
         rows_ = sweep.seed_rows(m_, seed_ids, tx / seeds)
         entry = {"tasks": list(c.tasks), "per_task": task_table(m_, c.tasks), "pooled": pooled(m_),
+                 "extent_m": extent(to_host(t_.poses)),
                  "memory": memory_stats(m_), "summary": {k: list(v) for k, v in sweep.summarize(rows_).items()},
                  "per_seed": rows_}
         if name == "exp3":
@@ -1066,6 +1094,8 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         "goal (generous to it). Rates: 95 % Wilson intervals over seeds × tasks; counts: mean [95 % interval] "
         "over seeds. The paper reports single runs (figures) except Table 2.\n")
 
+    add("Reproduce: `python scripts/reproduce.py` (full, 32 seeds) or `python scripts/reproduce.py --quick`; "
+        "`--seeds N`, `--only exp1,exp4`, `--set key=value` (any `experiment.Config` field).\n")
     add("## Headline: the paper and this reproduction\n")
     add("| experiment | quantity | paper | ours | random walk |")
     add("|---|---|---|---|---|")
@@ -1081,8 +1111,9 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             add(f"| 1 | reach training image {k} from image 0 (Fig. 12) | {PAPER['fig12']} | "
                 f"{pct(t['success'])}; path found {pct(t['path_found'])} | {pct(t['baseline_success'])} |")
         s = e["pooled_spawn"]
-        add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | "
-            f"{pct(s['baseline_success'])} |")
+        if s["success"]["n"]:
+            add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | "
+                f"{pct(s['baseline_success'])} |")
     if "exp2" in E:
         a, b = E["exp2"]["after_phase1"]["per_task"][0], E["exp2"]["after_phase2"]["per_task"][0]
         add(f"| 2 | one → two after phase 1 only: path found | {PAPER['exp2_phase1']} | {pct(a['path_found'])} "
@@ -1100,10 +1131,14 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             f"path found {pct(p['path_found'])} | {pct(p['baseline_success'])} |")
     if "exp1" in T:
         t = T["exp1"]
-        add(f"| time | explore + learn ({t['images']} images) and build the map, per seed | {PAPER['map_s']} | "
+        if "optimization_level=0" in R["xla_flags"]:
+            speed_note = " (XLA optimisation level 0 in --quick: about 2.5x slower than a full run's)"
+        else:
+            speed_note = ""
+        add(f"| time | explore + learn ({t['images']} images) and build the map, per seed{speed_note} | {PAPER['map_s']} | "
             f"{(t['explore_learn_s'] + t['build_map_s']) / t['seeds']:.2f} s (map alone "
             f"{t['build_map_s'] / t['seeds'] * 1000:.1f} ms) | |")
-        add(f"| time | shortest path (one plan), per seed | {PAPER['path_s']} | {t['plan_s'] / t['seeds'] * 1000:.2f} ms; "
+        add(f"| time | shortest path (one plan), per seed{speed_note} | {PAPER['path_s']} | {t['plan_s'] / t['seeds'] * 1000:.2f} ms; "
             f"closed-loop navigation of {t['tasks']} tasks {t['evaluate_s'] / t['seeds']:.2f} s | |")
     add("")
 
@@ -1347,6 +1382,20 @@ def differences(R) -> list[str]:
             if p["success"]["rate"] <= p["baseline_success"]["rate"]:
                 out.append(f"Exp {name[-1]}: the navigator ({pct(p['success'])}) does no better than the random walk with an "
                            f"oracle stop ({pct(p['baseline_success'])}).")
+    reach = []
+    for label, key, sub in (("Exp 1", "exp1", None), ("Exp 2 phase 1", "exp2", "phase1"),
+                            ("Exp 2 phase 2", "exp2", "phase2"), ("Exp 3", "exp3", None)):
+        if key in E and "extent_m" in E[key]:
+            m = E[key]["extent_m"] if sub is None else E[key]["extent_m"][sub]
+            moves = R["configs"][key]["explore_moves"]
+            reach.append((label, m, moves))
+    if reach and min(m["mean"] for _, m, _ in reach) < 0.3:
+        out.append("The random-walk exploration covers little ground: the farthest training image lay, per seed on "
+                   "average, " + "; ".join(f"{label} {m['mean']:.2f} m (max {m['max']:.2f} m) in {moves} moves"
+                                           for label, m, moves in reach)
+                   + " from the start, in arenas 1.2 m wide whose places are 0.25-0.35 m from the centre. Places "
+                   "the exploration never came near cannot be on the map, which bounds every navigation result "
+                   "above (see exp2_coverage.png).")
     out.append("Timing: the paper's 16 s (map) and < 2 min (path) were measured on one run in 2012 Webots; ours "
                "include simulating the robot and rendering its camera in MJX, and are per seed of a vmapped batch.")
     return out
