@@ -1374,8 +1374,10 @@ def differences(R) -> list[str]:
         cs = E["exp1"]["cluster_sizes"]
         out.append(f"Exp 1: the largest image cluster holds {100 * cs['largest_image_share']['mean']:.0f} % of the "
                    f"exploration images on average (over {cs['clusters']['n']} seeds), while most other clusters are "
-                   f"single nodes ({num(cs['singletons'], 0)} singletons): one catch-all place plus noise, not the "
-                   f"paper's 11 distinct places.")
+                   f"single nodes ({num(cs['singletons'], 0)} singletons): one catch-all cluster plus noise, not the "
+                   f"paper's 11 distinct places."
+                   + (" (The map is built over single nodes here, place_unit=node, so navigation does not use these "
+                      "clusters as its places.)" if R["configs"]["exp1"].get("place_unit") == "node" else ""))
     for name in ("exp1", "exp3", "exp4"):
         if name in E:
             p = E[name]["pooled"]

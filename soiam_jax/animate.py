@@ -120,6 +120,9 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
     from PIL import Image
 
     poses = np.asarray(episode.poses, dtype=float)
+    if poses.ndim != 2:
+        raise ValueError(f"episode.poses has shape {poses.shape}: pass one episode [M+1, 3]; slice a batched one "
+                         "first, e.g. jax.tree.map(lambda a: a[seed, task], episodes)")
     images = np.asarray(episode.images, dtype=float)
     believed = np.asarray(episode.believed).reshape(-1)
     expected = np.asarray(episode.expected).reshape(-1)
