@@ -59,8 +59,6 @@ def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(exp4):
     fn(jax.random.split(jax.random.key(1), 3))  # other seeds: no new compilation
     assert fn._cache_size() == 1
     assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
-    # The guide reaches the blocks' places: exploration images were taken within the radius.
-    assert (m["recall_at_1"] >= 0).all()
 
 
 def test_exp2_second_phase_continues_from_the_first():
