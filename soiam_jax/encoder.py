@@ -113,23 +113,31 @@ def _views(key: Array, frames: Array, times: Array, config: EncoderConfig) -> Ar
     return jnp.clip(wins, 0.0, 1.0)
 
 
-def _batch(key: Array, frames: Array, config: EncoderConfig):
-    """Anchor and positive views [batch, window**2] and their frame indices [batch]."""
+def _batch(key: Array, frames: Array, segments: Array, config: EncoderConfig):
+    """Anchor and positive views [batch, window**2] and their frame indices [batch]. A
+    positive that would fall in another segment (another leg of a guided run, which starts
+    elsewhere) is the anchor's own frame instead."""
     t_count = frames.shape[0]
     k_t, k_o, k_a, k_p = jax.random.split(key, 4)
     t_a = jax.random.randint(k_t, (config.batch,), 0, t_count)
     offset = jax.random.randint(k_o, (config.batch,), -config.positive_window, config.positive_window + 1)
     t_p = jnp.clip(t_a + offset, 0, t_count - 1)
+    t_p = jnp.where(segments[t_p] == segments[t_a], t_p, t_a)
     return _views(k_a, frames, t_a, config), _views(k_p, frames, t_p, config), t_a, t_p
 
 
-def info_nce(z_a: Array, z_p: Array, t_a: Array, t_p: Array, config: EncoderConfig) -> Array:
+def info_nce(z_a: Array, z_p: Array, t_a: Array, t_p: Array, config: EncoderConfig,
+             same_segment: Array | None = None) -> Array:
     """Symmetric multi-positive InfoNCE on unit features [B, D]. Pair (i, j) is a positive
     when |t_a[i] - t_p[j]| <= positive_window (so temporally close batch mates are not
-    pushed apart as false negatives); each row's loss averages -log softmax over its
-    positives (the diagonal always is one)."""
+    pushed apart as false negatives) and, given `same_segment` [B, B], both frames are in
+    one segment; each row's loss averages -log softmax over its positives (the diagonal
+    always is one)."""
     logits = (z_a @ z_p.T) / config.temperature
-    pos = (jnp.abs(t_a[:, None] - t_p[None, :]) <= config.positive_window).astype(jnp.float32)
+    pos = jnp.abs(t_a[:, None] - t_p[None, :]) <= config.positive_window
+    if same_segment is not None:
+        pos = pos & same_segment
+    pos = (pos | jnp.eye(pos.shape[0], dtype=bool)).astype(jnp.float32)
 
     def one_side(lg, ps):
         logp = jax.nn.log_softmax(lg, axis=1)
@@ -138,15 +146,16 @@ def info_nce(z_a: Array, z_p: Array, t_a: Array, t_p: Array, config: EncoderConf
     return 0.5 * (one_side(logits, pos) + one_side(logits.T, pos.T))
 
 
-@partial(jax.jit, static_argnums=2)
-def _train(key: Array, frames: Array, config: EncoderConfig):
+@partial(jax.jit, static_argnums=3)
+def _train(key: Array, frames: Array, segments: Array, config: EncoderConfig):
     k_init, k_steps = jax.random.split(key)
     params = init_params(k_init, config)
     opt = optax.adam(config.learning_rate)
 
     def loss_fn(p, batch_key):
-        a, b, t_a, t_p = _batch(batch_key, frames, config)
-        return info_nce(encode(p, a), encode(p, b), t_a, t_p, config)
+        a, b, t_a, t_p = _batch(batch_key, frames, segments, config)
+        same = segments[t_a][:, None] == segments[t_p][None, :]
+        return info_nce(encode(p, a), encode(p, b), t_a, t_p, config, same)
 
     def step(carry, batch_key):
         p, s = carry
@@ -158,14 +167,26 @@ def _train(key: Array, frames: Array, config: EncoderConfig):
     return params, losses
 
 
-def train_encoder(key: Array, frames: Array, config: EncoderConfig = EncoderConfig()):
+def train_encoder(key: Array, frames: Array, config: EncoderConfig = EncoderConfig(),
+                  segments: Array | None = None):
     """Train the encoder on an exploration run's images in time order, frames [T, H, W] in
-    [0, 1] (T >= 2, H, W >= window). Returns (params, losses [steps] float32). Deterministic
-    per key; one compilation per (frame shape, config)."""
+    [0, 1] (T >= 2, H, W >= window). `segments` [T] int marks runs of consecutive frames
+    (e.g. the legs of a guided exploration): frames of different segments are never
+    positives. Returns (params, losses [steps] float32). Deterministic per key; one
+    compilation per (frame shape, config); vmappable over keys and frames."""
     frames = jnp.asarray(frames, jnp.float32)
     if frames.ndim != 3 or frames.shape[0] < 2 or min(frames.shape[1:]) < config.window:
         raise ValueError(f"expected frames [T>=2, H, W >= {config.window}], got shape {frames.shape}")
-    return _train(key, frames, config)
+    segments = jnp.zeros(frames.shape[0], jnp.int32) if segments is None else jnp.asarray(segments, jnp.int32)
+    if segments.shape != frames.shape[:1]:
+        raise ValueError(f"segments must have shape [{frames.shape[0]}], got {segments.shape}")
+    return _train(key, frames, segments, config)
+
+
+def place_features(params: dict[str, Array] | None, windows: Array) -> Array:
+    """The input layer (Sec. 5.2, 5.8): raw windows [..., 576] when `params` is None (the
+    paper), else their learned features [..., out_dim]."""
+    return jnp.asarray(windows, jnp.float32) if params is None else encode(params, windows)
 
 
 def plot_loss(losses, path, smooth: int = 20):

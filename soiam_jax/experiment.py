@@ -34,12 +34,14 @@ Metrics (all from ground truth, never from the robot's belief):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 
 import jax
 import jax.numpy as jnp
 
+from soiam_jax import encoder as encoder_lib
 from soiam_jax import features, graph, learner, localize, memory, navigate, symbols
 from soiam_jax.world import env, policies
 
@@ -47,6 +49,7 @@ Array = jax.Array
 POLICIES = ("random", "guide")
 RULES = ("soinn", "literal")
 GOALS_BY = ("image", "word")
+FEATURES = ("raw", "learned")
 UNITS = ("cluster", "node")
 
 
@@ -69,6 +72,11 @@ class Config:
     action_seconds: float = 0.5
     image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
     action_noise: float = 0.0
+    features: str = "raw"  # input layer: raw 24x24 windows (the paper) or a learned encoder (issue 7)
+    encoder_steps: int = 500  # Adam steps of the learned encoder, trained on each seed's own exploration
+    encoder_dim: int = 32  # its feature dimension (the memory layer's dimension follows it)
+    nav_image_noise: float = -1.0  # image noise while navigating; negative: the same as exploring
+    nav_brightness: float = 0.0  # gray-level offset of every image while navigating (a lighting change)
     rules: str = "soinn"  # memory rules: "soinn" (Params.soinn()) or "literal" (the paper's)
     place_unit: str = "node"  # places of the map: memory clusters (the paper) or single nodes; with
     # the SOINN rules the views chain into one giant cluster, so cluster places cannot tell places apart
@@ -98,12 +106,13 @@ class Config:
             else:
                 object.__setattr__(self, name, tuple(value))
         problems = []
-        for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS)):
+        for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS),
+                              ("features", FEATURES)):
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("explore_moves", "guide_leg_moves", "windows", "place_capacity", "action_capacity",
                      "assoc_capacity", "nav_moves", "queries_per_place", "age_max", "et_max",
-                     "hypotheses", "goal_hypotheses"):
+                     "hypotheses", "goal_hypotheses", "encoder_steps", "encoder_dim"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
         for name in ("action_seconds", "sigma", "success_radius", "guide_arrive"):
@@ -112,6 +121,8 @@ class Config:
         for name in ("image_noise", "action_noise", "start_jitter"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not -1.0 <= self.nav_brightness <= 1.0:
+            problems.append(f"nav_brightness must be in [-1, 1], got {self.nav_brightness}")
         if self.policy == "guide" and self.explore_moves < self.guide_leg_moves:
             problems.append("explore_moves must be at least guide_leg_moves with the guide policy")
         if problems:
@@ -145,6 +156,17 @@ class Config:
                 raise ValueError(f"--set {item!r}: {key} needs a {type(current).__name__} ({error})") from None
             changes[key] = value
         return dataclasses.replace(self, **changes)
+
+    @property
+    def encoder(self) -> encoder_lib.EncoderConfig:
+        """The learned encoder's settings (`features="learned"`); its training views get the
+        exploration's image noise."""
+        return encoder_lib.EncoderConfig(steps=self.encoder_steps, out_dim=self.encoder_dim, noise=self.image_noise)
+
+    @property
+    def feature_dim(self) -> int:
+        """The memory layer's input dimension: 24 × 24 raw pixels or the encoder's output."""
+        return 576 if self.features == "raw" else self.encoder_dim
 
     @property
     def num_images(self) -> int:
@@ -202,6 +224,13 @@ def load_world(config: Config, scene: str | None = None) -> env.World:
                           image_noise=config.image_noise, action_noise=config.action_noise)
 
 
+def navigation_world(world: env.World, config: Config) -> env.World:
+    """The world as the robot sees it while navigating: `nav_image_noise` (when set) and
+    `nav_brightness`, the robustness conditions of issues 5 and 7."""
+    noise = world.image_noise if config.nav_image_noise < 0 else config.nav_image_noise
+    return dataclasses.replace(world, image_noise=noise, brightness=world.brightness + config.nav_brightness)
+
+
 def learner_params(config: Config) -> learner.LearnerParams:
     base = memory.Params.soinn() if config.rules == "soinn" else memory.Params()
     mem = dataclasses.replace(base, age_max=config.age_max, et_max=config.et_max)
@@ -209,28 +238,43 @@ def learner_params(config: Config) -> learner.LearnerParams:
     return learner.LearnerParams(places=mem, actions=mem, assoc=assoc.AssocParams(age_threshold=config.age_threshold))
 
 
-def init_state(config: Config, dim: int = 576) -> learner.LearnerState:
-    """Empty memories sized by the config; `dim` is the feature dimension (24 × 24 pixels)."""
-    return learner.init(place_dim=dim, action_dim=2, place_capacity=config.place_capacity,
+def init_state(config: Config, dim: int | None = None) -> learner.LearnerState:
+    """Empty memories sized by the config; `dim` is the feature dimension (default
+    `config.feature_dim`)."""
+    return learner.init(place_dim=config.feature_dim if dim is None else dim, action_dim=2, place_capacity=config.place_capacity,
                         action_capacity=config.action_capacity, assoc_capacity=config.assoc_capacity)
 
 
 @memory._pytree_dataclass
+class Rollout:
+    """What an exploration saw, before any learning: the images in the order they were
+    taken, legs × (moves + 1) of them, with the true poses and the actions."""
+
+    images: Array  # [L, M + 1, H, W] camera images of each leg (the first before any move)
+    poses: Array  # [L, M + 1, 3] true pose of each image
+    actions: Array  # [L, M, 2] the action of each move
+
+
+@memory._pytree_dataclass
 class Trace:
-    """The exploration, for evaluation: true poses and centre features of every image."""
+    """The exploration, for evaluation: true poses and centre features of every image, and
+    the input layer those features came from."""
 
     poses: Array  # [N, 3] true pose of each image (N = legs × (moves + 1))
-    centre: Array  # [N, D] centre-window feature of each image
+    centre: Array  # [N, D] centre-window feature of each image (the memory's input space)
     move_from: Array  # [T] index into poses of each move's first image
     actions: Array  # [T, 2]
+    windows: Array  # [N, 576] raw centre window of each image (for pictures)
+    encoder: dict | None = None  # learned encoder parameters (`features="learned"`), else None
 
 
-def explore(world: env.World, config: Config, key: Array, state: learner.LearnerState):
-    """Explore and learn online (Sec. 5.2; Experiment 4's guide with `policy="guide"`).
-    The random walk is one leg from the spawn site; the guide runs legs of
+def rollout(world: env.World, config: Config, key: Array) -> Rollout:
+    """Drive the exploration (Sec. 5.2; Experiment 4's guide with `policy="guide"`) and
+    take its images. The random walk is one leg from the spawn site; the guide runs legs of
     `guide_leg_moves` moves, each from the centre with a random heading, to the guide
-    targets in turn, turning clockwise for odd-numbered targets (Table 2)."""
-    params = learner_params(config)
+    targets in turn, turning clockwise for odd-numbered targets (Table 2). Neither policy
+    reads the memory, so driving first and learning after (`learn`) gives the same
+    memories as interleaving the two."""
     if config.policy == "random":
         legs, moves = 1, config.explore_moves
         targets = jnp.zeros((1, 2), jnp.float32)
@@ -239,43 +283,93 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
         words = config.guide_plan(world)
         targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
 
-    def leg(carry, inputs):
-        st = carry
+    def leg(_, inputs):
         k, index = inputs
-        k_reset, k_obs, k_win, k_moves = jax.random.split(k, 4)
+        k_reset, k_obs, k_moves = jax.random.split(k, 3)
         target = targets[index % targets.shape[0]]
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
         s = env.reset(world, k_reset)
-        image = env.observe(world, s, k_obs)
-        st = learner.learn_image(params, st, _train_windows(config, k_win, image))
 
-        def move(carry, k):
-            s, st, before = carry
-            k_act, k_obs, k_win = jax.random.split(k, 3)
+        def move(s, k):
+            k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
             if config.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
                 action = policies.guide_action(pose, target, clockwise, arrive=config.guide_arrive)
             s = env.step(world, s, action)
-            image = env.observe(world, s, k_obs)
-            after = features.centre_window(image)
-            st, _ = learner.observe_next(params, st, before, action,
-                                         _train_windows(config, k_win, image), after,
-                                         config.place_unit)
-            return (s, st, after), (env.pose(world, s), after, action)
+            return s, (env.observe(world, s, k_obs), env.pose(world, s), action)
 
-        first = (env.pose(world, s), features.centre_window(image))
-        (_, st, _), (poses, centres, actions) = jax.lax.scan(
-            move, (s, st, first[1]), jax.random.split(k_moves, moves))
-        return st, (jnp.concatenate([first[0][None], poses]), jnp.concatenate([first[1][None], centres]), actions)
+        first = (env.observe(world, s, k_obs), env.pose(world, s))
+        _, (images, poses, actions) = jax.lax.scan(move, s, jax.random.split(k_moves, moves))
+        return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
-    state, (poses, centres, actions) = jax.lax.scan(leg, state, (jax.random.split(key, legs), jnp.arange(legs)))
-    n = moves + 1
+    _, (images, poses, actions) = jax.lax.scan(leg, None, (jax.random.split(key, legs), jnp.arange(legs)))
+    return Rollout(images=images, poses=poses, actions=actions)
+
+
+def train_encoder(config: Config, key: Array, seen: Rollout) -> dict:
+    """The learned input layer (issue 7): an encoder trained on this exploration's own
+    images, each leg a segment (a guided leg starts elsewhere than the last one ended)."""
+    legs, n = seen.images.shape[:2]
+    segments = jnp.repeat(jnp.arange(legs), n)
+    params, _ = encoder_lib.train_encoder(key, seen.images.reshape((legs * n,) + seen.images.shape[2:]),
+                                          config.encoder, segments)
+    return params
+
+
+def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout,
+          encoder: dict | None = None) -> tuple[learner.LearnerState, Trace]:
+    """Learn an exploration online (Fig. 3): each image once, in the order it was taken --
+    its `windows` training sub-images into the image memory, then the move's action and the
+    association from the previous image (`learner.observe_next`). Features are raw windows
+    or, given `encoder`, their learned features."""
+    params = learner_params(config)
+    legs, n = seen.images.shape[:2]
+    featurize = functools.partial(encoder_lib.place_features, encoder)
+
+    def leg(st, inputs):
+        images, actions, k = inputs
+        keys = jax.random.split(k, n)
+        st = learner.learn_image(params, st, featurize(_train_windows(config, keys[0], images[0])))
+        centre0 = features.centre_window(images[0])
+
+        def move(carry, inputs):
+            st, before = carry
+            image, action, k_win = inputs
+            after = featurize(features.centre_window(image))
+            st, _ = learner.observe_next(params, st, before, action, featurize(_train_windows(config, k_win, image)),
+                                         after, config.place_unit)
+            return (st, after), None
+
+        (st, _), _ = jax.lax.scan(move, (st, featurize(centre0)), (images[1:], actions, keys[1:]))
+        return st, jax.vmap(features.centre_window)(images)
+
+    state, windows = jax.lax.scan(leg, state, (seen.images, seen.actions, jax.random.split(key, legs)))
+    windows = windows.reshape(legs * n, -1)
+    moves = n - 1
     move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
-    trace = Trace(poses=poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
-                  actions=actions.reshape(-1, 2))
+    trace = Trace(poses=seen.poses.reshape(-1, 3), centre=featurize(windows), move_from=move_from,
+                  actions=seen.actions.reshape(-1, 2), windows=windows, encoder=encoder)
     return state, trace
+
+
+def explore(world: env.World, config: Config, key: Array, state: learner.LearnerState,
+            encoder: dict | None = None) -> tuple[learner.LearnerState, Trace]:
+    """Explore and learn online: `rollout`, then (with `features="learned"`) train the
+    encoder on what was seen unless one is given (a later phase keeps the first phase's,
+    so its memories stay in one feature space), then `learn`. Returns the memories and
+    the trace; `trace.encoder` is the input layer used."""
+    if config.features == "raw" and encoder is not None:
+        raise ValueError("an encoder was given but config.features is 'raw'")
+    if state.places.dim != config.feature_dim:
+        raise ValueError(f"the memory holds {state.places.dim}-d features but config.features={config.features!r} "
+                         f"makes {config.feature_dim}-d ones")
+    k_drive, k_encoder, k_learn = jax.random.split(key, 3)
+    seen = rollout(world, config, k_drive)
+    if config.features == "learned" and encoder is None:
+        encoder = train_encoder(config, k_encoder, seen)
+    return learn(config, k_learn, state, seen, encoder)
 
 
 def _train_windows(config, key, image):
@@ -300,7 +394,8 @@ class Views:
     starts: env.EnvState  # [T] start state of every task
 
 
-def _views(world: env.World, config: Config, key: Array, starts: Array, from_spawn: Array) -> Views:
+def _views(world: env.World, config: Config, key: Array, starts: Array, from_spawn: Array,
+           encoder: dict | None = None) -> Views:
     words = tuple(world.places)
     p, q, b, t = len(words), config.queries_per_place, 4, starts.shape[0]
     sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
@@ -318,6 +413,7 @@ def _views(world: env.World, config: Config, key: Array, starts: Array, from_spa
     states = jax.vmap(lambda k, pose: env.reset_at(world, k, pose))(jax.random.split(k_state, poses.shape[0]), poses)
     windows = jax.vmap(lambda s, k: features.centre_window(env.observe(world, s, k)))(
         states, jax.random.split(k_obs, poses.shape[0]))
+    windows = encoder_lib.place_features(encoder, windows)
     return Views(goal=windows[:p], bind=windows[p:p + p * b].reshape(p, b, -1),
                  query=windows[p + p * b:p + p * b + p * q].reshape(p, q, -1),
                  query_place=jnp.repeat(jnp.arange(p), q).reshape(p, q),
@@ -369,7 +465,10 @@ def _map_quality(the_map, places, trace, unit):
 
 
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
-    """Build the map, navigate every task in closed loop, and score it all (module doc)."""
+    """Build the map, navigate every task in closed loop, and score it all (module doc).
+    `world` is the arena navigated, seen through `navigation_world`; features go through
+    the trace's input layer (`trace.encoder`)."""
+    world = navigation_world(world, config)
     params = learner_params(config)
     the_map = learner.build_map(params, state, unit=config.place_unit)
     k_views, k_tasks = jax.random.split(key)
@@ -383,7 +482,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     from_spawn = jnp.asarray([k == "spawn" for k in start_kind])
     goal_is_train = jnp.asarray([g[0] == "train" for _, g in pairs])
     goal_index = jnp.asarray([g[1] for _, g in pairs], jnp.int32)
-    views = _views(world, config, k_views, start_poses, from_spawn)
+    views = _views(world, config, k_views, start_poses, from_spawn, trace.encoder)
     labels = memory.place_labels(state.places, config.place_unit)
     among = localize.on_map(the_map.cost, labels) if config.localize_on_map else None
     clusters_of_place = goal_clusters(world, config, state.places, views, among)
@@ -405,7 +504,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         result = navigate.run(world, state.places, the_map, start, goal, k, config.nav_moves, config.sigma,
                               baseline_target=target if config.baseline else None, radius=config.success_radius,
                               labels=labels, goal_mask=goal_mask, hypotheses=config.hypotheses,
-                              among=among)
+                              among=among, encoder=trace.encoder)
         episode, base_success = result if config.baseline else (result, jnp.bool_(False))
         episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         final = episode.poses[-1]
@@ -439,7 +538,7 @@ def run(world: env.World, config: Config, key: Array, state: learner.LearnerStat
     state = init_state(config) if state is None else state
     state, trace = explore(world, config, k_explore, state)
     out = evaluate(world, config, k_eval, state, trace)
-    return dict(out, state=state, trace=trace)
+    return dict(out, state=state, trace=trace, encoder=trace.encoder)
 
 
 def compile_run(config: Config, world: env.World | None = None):

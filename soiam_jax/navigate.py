@@ -33,6 +33,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
+from soiam_jax import encoder as encoder_lib
 from soiam_jax import features, graph, localize, memory
 from soiam_jax.memory import _pytree_dataclass
 from soiam_jax.world import env
@@ -68,7 +69,7 @@ def _empty_plan(c: int, action_dim: int) -> graph.Plan:
                       assoc_index=jnp.full((c,), -1, jnp.int32), reachable=jnp.bool_(False))
 
 
-def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, carry, image):
+def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, encoder, carry, image):
     """One navigation decision from the image just taken: localize, check the arrival,
     replan if needed, and pick the next action (zero once the run has ended).
 
@@ -80,7 +81,7 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
     outcome, plan, fragment, moves, replans, first = carry
     c = places.capacity
     running = outcome == RUNNING
-    x = features.centre_window(image)
+    x = encoder_lib.place_features(encoder, features.centre_window(image))
     here, _, _ = localize.localize(places, x, sigma, labels, among)
     possible = localize.candidates(places, x, sigma, labels, hypotheses, among)
     ok = jnp.any(possible)
@@ -108,7 +109,8 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
 def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state: env.EnvState,
         goal: Array, key: Array, max_moves: int = 20, sigma: float | Array = 2.0,
         baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None,
-        goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None):
+        goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None,
+        encoder: dict | None = None):
     """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
     most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
     `labels` [C] are the map's place labels (default: the memory's clusters; pass
@@ -120,7 +122,9 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
 
     `goal_mask` [C] bool gives the goal as a set of places (default: `goal` alone) and
     `hypotheses` the number of nearest nodes kept as possible places (`_decide`); `among`
-    [C] bool restricts localization to those nodes (`localize.on_map`)."""
+    [C] bool restricts localization to those nodes (`localize.on_map`). `encoder`: the
+    learned input layer the memory was trained with (`soiam_jax.encoder`), None for raw
+    pixel windows."""
     goal = jnp.asarray(goal, jnp.int32)
     plan0 = _empty_plan(places.capacity, the_map.action.shape[-1])
     labels = memory.clusters(places) if labels is None else labels
@@ -128,7 +132,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         goal_mask = jnp.arange(places.capacity) == goal
     goal_mask = jnp.asarray(goal_mask, bool)
     decide = functools.partial(_decide, places, labels, the_map, goal_mask, max_moves, sigma, int(hypotheses),
-                               among)
+                               among, encoder)
     with_baseline = baseline_target is not None
     target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
 

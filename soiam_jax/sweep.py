@@ -143,6 +143,18 @@ def _cluster_positions(state, trace, unit: str) -> dict:
     return {int(c): tuple(poses[labels == c, :2].mean(axis=0)) for c in np.unique(labels) if c >= 0}
 
 
+def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_seed: int) -> None:
+    """Checkpoint one chunk: the seeds' memories and maps (`host`: the run's outputs as
+    NumPy, batched over `ids`), their keys and, with `features="learned"`, each seed's own
+    encoder."""
+    tree = {"state": host["state"], "map": host["map"], "seeds": np.asarray(ids, np.int32),
+            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))}
+    learned = host.get("encoder") is not None
+    if learned:
+        tree["encoder"] = host["encoder"]
+    checkpoint.save_chunk(out, index, overwrite=True, tree=tree, encoder_batched=True if learned else None)
+
+
 def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: int = 64, base_seed: int = 0,
         progress: bool = True, resume: bool = False) -> dict:
     """Run (or finish) a sweep into `out`; returns the results dict written to results.json."""
@@ -188,12 +200,11 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
         seconds = time.perf_counter() - t0
         timing["run_s"] += seconds
         real = len(ids)
-        host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map")})
+        host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map", "encoder")})
         rows = seed_rows(host["metrics"], ids, seconds / real)
         _atomic_json(out / "chunks" / f"{index:05d}.json", {"chunk": index, "seeds": ids.tolist(), "rows": rows,
                                                              "seconds": seconds})
-        checkpoint.save_chunk(out, index, overwrite=True, tree={"state": host["state"], "map": host["map"], "seeds": ids.astype(np.int32),
-                                           "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))})
+        save_chunk(out, index, host, ids, base_seed)
         if example is None:
             trace = jax.tree.map(lambda a: np.asarray(a)[0], result["trace"])
             state0 = jax.tree.map(lambda a: a[0], host["state"])

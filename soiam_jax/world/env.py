@@ -39,6 +39,7 @@ class World:
     action_seconds: float = 0.5
     action_noise: float = 0.0
     image_noise: float = 0.0
+    brightness: float = 0.0  # gray-level offset added to every image (a lighting change), then clipped
 
     @property
     def substeps(self) -> int:
@@ -121,8 +122,11 @@ def step(world: World, state: EnvState, action: Array) -> EnvState:
 
 
 def observe(world: World, state: EnvState, key: Array) -> Array:
-    """The camera image [40, 40] in [0, 1] with the world's image noise."""
-    return camera.render(world.camera, world.mx, state.data, key, world.image_noise)
+    """The camera image [40, 40] in [0, 1] with the world's image noise and brightness offset."""
+    image = camera.render(world.camera, world.mx, state.data, key, world.image_noise)
+    if isinstance(world.brightness, (int, float)) and world.brightness == 0:
+        return image
+    return jnp.clip(image + world.brightness, 0.0, 1.0)
 
 
 def pose(world: World, state: EnvState) -> Array:

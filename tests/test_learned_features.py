@@ -1,0 +1,78 @@
+"""`features="learned"` (issue 7): each seed trains its own encoder on its exploration and the
+memory layer learns in the encoder's feature space; the encoder is checkpointed with the
+memories and comes back exactly from `soiam_jax.checkpoint.load`."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import soiam_jax as sj
+from soiam_jax import checkpoint, encoder, experiment, navigate, sweep
+
+CONFIG = experiment.Config(features="learned", encoder_steps=30, encoder_dim=16, explore_moves=10, nav_moves=4,
+                           queries_per_place=1, place_capacity=96, assoc_capacity=96,
+                           tasks=("spawn>camera", "spawn>rocket"))
+
+
+@pytest.fixture(scope="module")
+def learned_run():
+    world, fn = experiment.compile_run(CONFIG)
+    keys = sweep.seed_keys(0, np.arange(2))
+    return world, fn, keys, fn(keys)
+
+
+def test_memory_lives_in_the_encoders_space(learned_run):
+    _, _, _, out = learned_run
+    state, trace, enc = out["state"], out["trace"], out["encoder"]
+    assert state.places.weights.shape[-1] == CONFIG.feature_dim == 16
+    # the trace's features are the encoder applied to the raw centre windows, per seed
+    for s in range(2):
+        one = jax.tree.map(lambda a: a[s], enc)
+        np.testing.assert_allclose(np.asarray(trace.centre[s]), np.asarray(encoder.encode(one, trace.windows[s])),
+                                   atol=1e-5)
+    # every node is a running mean of unit features, so it lies inside the unit ball
+    norms = np.linalg.norm(np.asarray(state.places.weights), axis=-1)[np.asarray(state.places.alive)]
+    assert norms.size > 0 and norms.max() <= 1 + 1e-4
+    # each seed trained its own encoder on its own exploration
+    assert not np.allclose(np.asarray(enc["w0"][0]), np.asarray(enc["w0"][1]))
+    outcomes = np.asarray(out["metrics"]["outcome"])
+    assert set(np.unique(outcomes)) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST, navigate.OUT_OF_MOVES}
+
+
+def test_same_key_same_encoder_one_compilation(learned_run):
+    _, fn, keys, out = learned_run
+    again = fn(keys)
+    for a, b in zip(jax.tree.leaves(out["encoder"]), jax.tree.leaves(again["encoder"])):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    np.testing.assert_array_equal(np.asarray(out["state"].places.weights), np.asarray(again["state"].places.weights))
+    assert fn._cache_size() == 1
+
+
+def test_encoder_checkpoint_round_trip_and_reuse(learned_run, tmp_path):
+    _, _, _, out = learned_run
+    run = tmp_path / "run"
+    checkpoint.write_config(run, CONFIG, {"seeds": 2, "chunk": 2, "base_seed": 0})
+    host = jax.tree.map(np.asarray, {k: out[k] for k in ("state", "map", "encoder")})
+    sweep.save_chunk(run, 0, host, np.arange(2), base_seed=0)
+    loaded = checkpoint.load(run, 1)
+    assert loaded["config"] == CONFIG
+    for name, value in host["encoder"].items():
+        np.testing.assert_array_equal(np.asarray(loaded["encoder"][name]), value[1])
+    np.testing.assert_array_equal(np.asarray(loaded["state"].places.weights), host["state"].places.weights[1])
+    # the restored encoder and memory keep learning together: a feature of a window goes in
+    window = np.asarray(out["trace"].windows[1, 0])
+    feature = encoder.place_features(loaded["encoder"], window)
+    params = experiment.learner_params(CONFIG).places
+    after, info = sj.step(params, loaded["state"].places, feature)
+    assert int(jnp.sum(after.alive)) >= int(jnp.sum(loaded["state"].places.alive)) - 1
+    assert feature.shape == (16,)
+
+
+def test_raw_config_rejects_an_encoder():
+    config = experiment.Config(explore_moves=2)
+    with pytest.raises(ValueError, match="features is 'raw'"):
+        experiment.explore(experiment.load_world(config), config, jax.random.key(0), experiment.init_state(config),
+                           encoder={"w0": jnp.zeros((576, 4))})
+    with pytest.raises(ValueError, match="features must be one of raw, learned"):
+        experiment.Config(features="cnn")
