@@ -1,8 +1,8 @@
 """One seed's whole experiment as a pure function of a PRNG key (paper Sec. 4.3, 5.3-5.6).
 
-Explore (random walk or the guide) while learning **online**: every move's image, action
-and next image go through the two memory layers and into the associative layer inside the
-same `lax.scan` (Fig. 3); then build the map and navigate the configured tasks in closed
+Explore (random walk or the guide, `rollout`) and learn **online** (`learn`): every move's
+image, action and next image go through the two memory layers and into the associative
+layer in one `lax.scan`, each image once, in the order taken (Fig. 3); then build the map and navigate the configured tasks in closed
 loop, scored against the simulator's ground truth. `Config` is static (hashable): close
 over it and the world, then `jax.jit(jax.vmap(...))` over keys; every seed shares one
 compilation. Several training phases (Experiment 2) continue from the previous memories:
@@ -14,7 +14,11 @@ node deletion (`et_max`), and robot and goal localize among nodes of map places 
 (`localize_on_map`, see `soiam_jax.navigate`); with the paper's rules every run ended
 NO_PATH (0/32). `hypotheses` / `goal_hypotheses` > 1 (multi-hypothesis localization) are
 available but did not help there: a goal set of the 3 nearest nodes of the goal image holds
-generic centre views, so runs "arrived" at the start.
+generic centre views, so runs "arrived" at the start. Also tried in session 3 (same setting,
+8 seeds x 4 goals, true successes): growing the robot's and the goal's places by their
+nodes' memory-edge neighbours (1 or 2 hops) found more paths (69 % -> 88 %) but reached 0/32
+against 1/32; 1024 memory slots 0/32 (the memory still fills); 5 windows per image 3/32;
+windows within 4 px of the centre plus the centre one 3/32 (random walk 1/32 in each).
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
