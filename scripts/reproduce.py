@@ -1272,7 +1272,12 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         add(f"- **{name}**: " + ", ".join(f"{k}={v}" for k, v in changed.items()))
     add("\nEverything above is in `results.json` (per-seed rows included).")
     text = "\n".join(L) + "\n"
-    (out / "REPORT.md").write_text(text)
+    report = out / "REPORT.md"
+    old = report.read_text() if report.exists() else ""
+    begin, end = "<!-- features:begin -->", "<!-- features:end -->"  # scripts/compare_features.py's section
+    if begin in old and end in old:
+        text += "\n" + old[old.index(begin):old.index(end) + len(end)] + "\n"
+    report.write_text(text)
     return text
 
 
