@@ -18,7 +18,10 @@ generic centre views, so runs "arrived" at the start. Also tried in session 3 (s
 8 seeds x 4 goals, true successes): growing the robot's and the goal's places by their
 nodes' memory-edge neighbours (1 or 2 hops) found more paths (69 % -> 88 %) but reached 0/32
 against 1/32; 1024 memory slots 0/32 (the memory still fills); 5 windows per image 3/32;
-windows within 4 px of the centre plus the centre one 3/32 (random walk 1/32 in each).
+windows within 4 px of the centre plus the centre one 3/32; keeping to the plan for 3 or 20
+moves after a mismatch, re-joining it further along, 1/32 and 2/32 against 3/32 (random
+walk 1/32 in each). Most runs end `no_path` once the robot localizes on a chain of
+associations (one guided leg's) that does not lead to the goal.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
