@@ -30,13 +30,15 @@ os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- features:begin -->", "<!-- features:end -->"
+NOTES = "<!-- notes: hand-written, kept by compare_features.py -->"
 # (label, image noise while navigating, brightness offset while navigating)
 CONDITIONS = (("paper noise (0.02)", 0.02, 0.0), ("image noise 0.08", 0.08, 0.0),
               ("brightness +0.15", 0.02, 0.15))
 EXP4_ROOMS = ("ichi", "ni", "san", "yon")
 ARENAS = {
     # The Experiment 1 room with the guide (the best-scoring protocol, experiment.Config doc),
-    # spawn -> each block, goals by image; and Experiment 4's guided training, goals by word.
+    # spawn -> each block, goals by image; and Experiment 4's protocol (guided training, goals by
+    # word) in the symbol arena, to the boxes ichi-yon (reproduce.py's Exp. 4 uses one-four).
     "exp1": dict(scene="exp1_blocks", policy="guide", explore_moves=96),
     "exp4": dict(scene="exp3_symbols", policy="guide", guide_targets=EXP4_ROOMS, goal_by="word",
                  explore_moves=48, tasks=tuple(f"spawn>{r}" for r in EXP4_ROOMS)),
@@ -175,6 +177,11 @@ def main(argv=None) -> int:
 
     from soiam_jax import experiment, sweep
 
+    fixed = [a for a in args.set if a.partition("=")[0].strip() in ("features", "nav_image_noise", "nav_brightness")]
+    if fixed:
+        print(f"error: --set {fixed[0]!r}: the script sets the input layer and the test conditions itself",
+              file=sys.stderr)
+        return 2
     try:
         configs = {(a, f): experiment.Config(**ARENAS[a], features=f).with_overrides(args.set)
                    for a in only for f in ("raw", "learned")}
@@ -214,13 +221,16 @@ def main(argv=None) -> int:
 
     text = table(results)
     (out / "features.json").write_text(json.dumps(results, indent=1))
+    notes = ""  # a hand-written analysis below the marker survives a rerun (check it against the new numbers)
+    if (out / "FEATURES.md").exists() and NOTES in (old := (out / "FEATURES.md").read_text()):
+        notes = "\n" + old[old.index(NOTES):]
     (out / "FEATURES.md").write_text("# Raw pixels against learned features (issue 7)\n\n" + __doc__.split("\n\n")[1]
-                                     + "\n\n" + text + "\n![raw vs learned](features.png)\n")
+                                     + "\n\n" + text + "\n![raw vs learned](features.png)\n" + notes)
     try:
         plot(results, out / "features.png")
     except ImportError:
         pass
-    put_in_report(out / "REPORT.md", text + "\n![raw vs learned](features.png)\n")
+    put_in_report(out / "REPORT.md", text + "\n![raw vs learned](features.png)\n\nWhat it shows: `FEATURES.md`.\n")
     print(text)
     print(f"wrote {out / 'FEATURES.md'}, {out / 'features.json'}, {out / 'features.png'}, {out / 'REPORT.md'}")
     return 0

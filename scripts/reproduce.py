@@ -295,8 +295,9 @@ def _join_traces(first, second):
     import jax
     import jax.numpy as jnp
 
-    joined = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=0), first, second)
-    return dataclasses.replace(joined, move_from=jnp.concatenate(
+    joined = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=0),
+                          dataclasses.replace(first, encoder=None), dataclasses.replace(second, encoder=None))
+    return dataclasses.replace(joined, encoder=first.encoder, move_from=jnp.concatenate(
         [first.move_from, second.move_from + first.poses.shape[0]]))
 
 
@@ -813,6 +814,9 @@ def main(argv=None) -> int:
             worlds["exp4"] = experiment.load_world(configs["exp4"])
             configs["exp4"].tasks_for(worlds["exp4"])
             configs["exp4"].guide_plan(worlds["exp4"])
+        if any(c.features != "raw" for c in configs.values()):
+            raise ValueError("reproduce.py runs the paper's raw-pixel input layer; for learned features "
+                             "use scripts/compare_features.py")
     except (ValueError, KeyError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -6,7 +6,8 @@ layer in one `lax.scan`, each image once, in the order taken (Fig. 3); then buil
 loop, scored against the simulator's ground truth. `Config` is static (hashable): close
 over it and the world, then `jax.jit(jax.vmap(...))` over keys; every seed shares one
 compilation. Several training phases (Experiment 2) continue from the previous memories:
-`explore` takes and returns the learner state.
+`explore` takes and returns the learner state (and, with learned features, takes the first
+phase's `trace.encoder`, so that every phase learns in one feature space).
 
 Defaults that deviate from the paper (measured on exp1_blocks, guide, 96 moves, 8 seeds,
 spawn>place; random-walk baseline ~3%): places are single nodes (`place_unit="node"`), no
@@ -369,6 +370,9 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
     the trace; `trace.encoder` is the input layer used."""
     if config.features == "raw" and encoder is not None:
         raise ValueError("an encoder was given but config.features is 'raw'")
+    if encoder is not None and encoder[f"b{len(encoder) // 2 - 1}"].shape[-1] != config.feature_dim:
+        raise ValueError(f"the encoder makes {encoder[f'b{len(encoder) // 2 - 1}'].shape[-1]}-d features but "
+                         f"config.encoder_dim is {config.feature_dim}")
     if state.places.dim != config.feature_dim:
         raise ValueError(f"the memory holds {state.places.dim}-d features but config.features={config.features!r} "
                          f"makes {config.feature_dim}-d ones")

@@ -34,7 +34,7 @@ def test_memory_lives_in_the_encoders_space(learned_run):
     # every node is a running mean of unit features, so it lies inside the unit ball
     norms = np.linalg.norm(np.asarray(state.places.weights), axis=-1)[np.asarray(state.places.alive)]
     assert norms.size > 0 and norms.max() <= 1 + 1e-4
-    # each seed trained its own encoder on its own exploration
+    # each seed has its own encoder
     assert not np.allclose(np.asarray(enc["w0"][0]), np.asarray(enc["w0"][1]))
     outcomes = np.asarray(out["metrics"]["outcome"])
     assert set(np.unique(outcomes)) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST, navigate.OUT_OF_MOVES}
@@ -64,9 +64,13 @@ def test_encoder_checkpoint_round_trip_and_reuse(learned_run, tmp_path):
     window = np.asarray(out["trace"].windows[1, 0])
     feature = encoder.place_features(loaded["encoder"], window)
     params = experiment.learner_params(CONFIG).places
-    after, info = sj.step(params, loaded["state"].places, feature)
-    assert int(jnp.sum(after.alive)) >= int(jnp.sum(loaded["state"].places.alive)) - 1
     assert feature.shape == (16,)
+    after, info = sj.step(params, loaded["state"].places, feature)
+    # accepted, and its winner is the restored memory's nearest node in the encoder's space
+    weights = np.asarray(loaded["state"].places.weights)[np.asarray(loaded["state"].places.alive)]
+    nearest = np.linalg.norm(weights - np.asarray(feature), axis=1).min()
+    assert not bool(info.rejected) and int(info.winner) >= 0
+    np.testing.assert_allclose(float(info.dist), nearest, rtol=1e-4, atol=1e-5)
 
 
 def test_raw_config_rejects_an_encoder():

@@ -103,9 +103,12 @@ def test_killed_sweep_resumes_to_identical_results(tmp_path, cache):
 
 
 def test_sharded_over_four_devices_matches_one_device(tmp_path, cache):
+    """Sharding changes nothing: 4 devices with one seed each give the rows of 1 device
+    running the seeds one per call. (The same seeds per device: a different batch size
+    changes the float rounding of vmapped MJX physics, README.)"""
     one, four = tmp_path / "one", tmp_path / "four"
-    for out, devices in ((one, 1), (four, 4)):
-        proc = subprocess.run(SWEEP + TINY + ["--seeds", "4", "--chunk", "4", "--out", str(out)],
+    for out, devices, chunk in ((one, 1, 1), (four, 4, 4)):
+        proc = subprocess.run(SWEEP + TINY + ["--seeds", "4", "--chunk", str(chunk), "--out", str(out)],
                               capture_output=True, text=True, env=_env(cache, devices), timeout=900)
         assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((four / "results.json").read_text())["device"]["devices"] == 4
