@@ -336,29 +336,28 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
     legs, n = seen.images.shape[:2]
     featurize = functools.partial(encoder_lib.place_features, encoder)
 
+    windows = jax.vmap(jax.vmap(features.centre_window))(seen.images)  # [L, M + 1, 576], the test windows
+    centres = featurize(windows)  # each image's feature, computed once
+
     def leg(st, inputs):
-        images, actions, k = inputs
+        images, centre, actions, k = inputs
         keys = jax.random.split(k, n)
         st = learner.learn_image(params, st, featurize(_train_windows(config, keys[0], images[0])))
-        centre0 = features.centre_window(images[0])
 
-        def move(carry, inputs):
-            st, before = carry
-            image, action, k_win = inputs
-            after = featurize(features.centre_window(image))
+        def move(st, inputs):
+            image, before, after, action, k_win = inputs
             st, _ = learner.observe_next(params, st, before, action, featurize(_train_windows(config, k_win, image)),
                                          after, config.place_unit)
-            return (st, after), None
+            return st, None
 
-        (st, _), _ = jax.lax.scan(move, (st, featurize(centre0)), (images[1:], actions, keys[1:]))
-        return st, jax.vmap(features.centre_window)(images)
+        st, _ = jax.lax.scan(move, st, (images[1:], centre[:-1], centre[1:], actions, keys[1:]))
+        return st, None
 
-    state, windows = jax.lax.scan(leg, state, (seen.images, seen.actions, jax.random.split(key, legs)))
-    windows = windows.reshape(legs * n, -1)
+    state, _ = jax.lax.scan(leg, state, (seen.images, centres, seen.actions, jax.random.split(key, legs)))
     moves = n - 1
     move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
-    trace = Trace(poses=seen.poses.reshape(-1, 3), centre=featurize(windows), move_from=move_from,
-                  actions=seen.actions.reshape(-1, 2), windows=windows, encoder=encoder)
+    trace = Trace(poses=seen.poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
+                  actions=seen.actions.reshape(-1, 2), windows=windows.reshape(legs * n, -1), encoder=encoder)
     return state, trace
 
 
@@ -370,9 +369,9 @@ def explore(world: env.World, config: Config, key: Array, state: learner.Learner
     the trace; `trace.encoder` is the input layer used."""
     if config.features == "raw" and encoder is not None:
         raise ValueError("an encoder was given but config.features is 'raw'")
-    if encoder is not None and encoder[f"b{len(encoder) // 2 - 1}"].shape[-1] != config.feature_dim:
-        raise ValueError(f"the encoder makes {encoder[f'b{len(encoder) // 2 - 1}'].shape[-1]}-d features but "
-                         f"config.encoder_dim is {config.feature_dim}")
+    made = None if encoder is None else jax.eval_shape(encoder_lib.encode, encoder, jnp.zeros(576)).shape[-1]
+    if made is not None and made != config.feature_dim:
+        raise ValueError(f"the encoder makes {made}-d features but config.encoder_dim is {config.feature_dim}")
     if state.places.dim != config.feature_dim:
         raise ValueError(f"the memory holds {state.places.dim}-d features but config.features={config.features!r} "
                          f"makes {config.feature_dim}-d ones")

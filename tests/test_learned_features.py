@@ -46,6 +46,7 @@ def test_same_key_same_encoder_one_compilation(learned_run):
     for a, b in zip(jax.tree.leaves(out["encoder"]), jax.tree.leaves(again["encoder"])):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     np.testing.assert_array_equal(np.asarray(out["state"].places.weights), np.asarray(again["state"].places.weights))
+    fn(sweep.seed_keys(0, np.arange(2, 4)))  # other seeds: no new compilation
     assert fn._cache_size() == 1
 
 
