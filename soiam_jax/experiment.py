@@ -24,6 +24,24 @@ moves after a mismatch, re-joining it further along, 1/32 and 2/32 against 3/32 
 walk 1/32 in each). Most runs end `no_path` once the robot localizes on a chain of
 associations (one guided leg's) that does not lead to the goal.
 
+Session 4, the Exp 4 protocol (exp3_symbols, guide to one..four, goal by word, 8 seeds x 4
+rooms, CPU; success / random walk): 96 moves in legs of 24 as before 1/32 (no_path 30/32).
+The options below follow the paper's text more closely; together they reach 5/32 against
+3/32 for the random walk, so they stay off by default until a full re-measure:
+`guide_turn_around` + `guide_spin=0.2` (each leg first turns the robot once around at the
+centre, 0.48 rad a move, legs of 32 moves): the legs' chains now meet on the ring of centre
+views (path found 9 % -> 34 %), 0/32. `word_binding="visit"`: the site views had bound
+"one" and "three" to a centre view of the ring; bound to the images taken at the box, the
+goal nodes are the right ones. `windows=1` + `train_centre`, `hypotheses=4`,
+`nav_moves=40`, `failure_penalty=10` (a fragment seen to fail costs 10 more when
+replanning, breaking the two-place loops seen in the episodes): 4/32; with
+`features=learned` 5/32 (path found 100 %). The remaining failures are `out_of_moves` at
+the centre: each leg's ring view at a heading is a different node (raw pixels decorrelate
+within ~0.03 rad of yaw, measured), so the robot turns from ring to ring without finding
+the one leg whose chain leads to the goal. `texture_filter="mip"` (anti-aliased camera)
+does not change that decorrelation (distance of centre windows at 0.01 rad: 3.1 vs 3.5,
+of unrelated views 8.7).
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
@@ -58,6 +76,7 @@ POLICIES = ("random", "guide")
 RULES = ("soinn", "literal")
 GOALS_BY = ("image", "word")
 FEATURES = ("raw", "learned")
+BINDINGS = ("visit", "views")
 UNITS = ("cluster", "node")
 
 
@@ -74,12 +93,15 @@ class Config:
     guide_leg_moves: int = 12  # moves per guided leg, each from the centre
     guide_arrive: float = 0.035  # the guide stops a leg this close (m) to the place's site (> half a move:
     # it cannot step over); 0.08 left legs ~5 cm short, and their views missed the goal image's node
+    guide_turn_around: bool = False  # each leg first turns the robot once around at the centre (Sec. 5.6)
+    guide_spin: float = 1.0  # the guide's turning speed, a fraction of full wheel speed (1: 2.4 rad a move)
     windows: int = 20  # training sub-images per image (Sec. 5.2)
     window_spread: int = -1  # windows within this many pixels of the centre; -1: anywhere (the paper)
     train_centre: bool = False  # the first training window is the centre one (the test feature)
     action_seconds: float = 0.5
     image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
     action_noise: float = 0.0
+    texture_filter: str = "nearest"  # the camera's texture lookup: one texel per ray, or "mip" (anti-aliased)
     features: str = "raw"  # input layer: raw 24x24 windows (the paper) or a learned encoder (issue 7)
     encoder_steps: int = 500  # Adam steps of the learned encoder, trained on each seed's own exploration
     encoder_dim: int = 32  # its feature dimension (the memory layer's dimension follows it)
@@ -96,8 +118,11 @@ class Config:
     age_threshold: int = 1
     tasks: tuple = ()
     goal_by: str = "image"  # goals given as the image seen at the place, or as its word
+    word_binding: str = "views"  # words bound to views of the place shown with them, or "visit": to the
+    # exploration's own images taken at the place (the paper's Exp 4 reading; see goal_places)
     nav_moves: int = 20
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
+    failure_penalty: float = 0.0  # extra cost of a fragment the robot saw fail, when replanning (0: the paper)
     hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
     goal_hypotheses: int = 1  # goal places: the k nearest nodes of the goal image (1 = the paper)
     localize_on_map: bool = True  # localize (robot and goal) among nodes of map places only (not the paper)
@@ -115,7 +140,8 @@ class Config:
                 object.__setattr__(self, name, tuple(value))
         problems = []
         for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS),
-                              ("features", FEATURES)):
+                              ("features", FEATURES), ("word_binding", BINDINGS),
+                              ("texture_filter", ("nearest", "mip"))):
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("explore_moves", "guide_leg_moves", "windows", "place_capacity", "action_capacity",
@@ -123,10 +149,10 @@ class Config:
                      "hypotheses", "goal_hypotheses", "encoder_steps", "encoder_dim"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("action_seconds", "sigma", "success_radius", "guide_arrive"):
+        for name in ("action_seconds", "sigma", "success_radius", "guide_arrive", "guide_spin"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("image_noise", "action_noise", "start_jitter"):
+        for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         if not -1.0 <= self.nav_brightness <= 1.0:
@@ -229,7 +255,8 @@ class Config:
 def load_world(config: Config, scene: str | None = None) -> env.World:
     """The configured arena (or another, e.g. the next phase's) with its noise settings."""
     return env.load_world(scene or config.scene, action_seconds=config.action_seconds,
-                          image_noise=config.image_noise, action_noise=config.action_noise)
+                          image_noise=config.image_noise, action_noise=config.action_noise,
+                          texture_filter=config.texture_filter)
 
 
 def navigation_world(world: env.World, config: Config) -> env.World:
@@ -298,18 +325,23 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
         s = env.reset(world, k_reset)
 
-        def move(s, k):
+        def move(carry, k):
+            s, turned = carry
             k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
             if config.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
-                action = policies.guide_action(pose, target, clockwise, arrive=config.guide_arrive)
+                action = policies.guide_action(pose, target, clockwise, arrive=config.guide_arrive,
+                                               max_spin=config.guide_spin)
+                circling = config.guide_turn_around & (turned < 2 * jnp.pi)
+                action = jnp.where(circling, policies.spin_action(clockwise, config.guide_spin), action)
             s = env.step(world, s, action)
-            return s, (env.observe(world, s, k_obs), env.pose(world, s), action)
+            after = env.pose(world, s)
+            return (s, turned + policies.turned(pose, after, clockwise)), (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
-        _, (images, poses, actions) = jax.lax.scan(move, s, jax.random.split(k_moves, moves))
+        _, (images, poses, actions) = jax.lax.scan(move, (s, jnp.float32(0.0)), jax.random.split(k_moves, moves))
         return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
     _, (images, poses, actions) = jax.lax.scan(leg, None, (jax.random.split(key, legs), jnp.arange(legs)))
@@ -346,9 +378,10 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
 
         def move(st, inputs):
             image, before, after, action, k_win = inputs
-            st, _ = learner.observe_next(params, st, before, action, featurize(_train_windows(config, k_win, image)),
-                                         after, config.place_unit)
-            return st, None
+            new, _ = learner.observe_next(params, st, before, action, featurize(_train_windows(config, k_win, image)),
+                                          after, config.place_unit)
+            # The guide's zero action means its leg is over: standing still teaches nothing.
+            return jax.tree.map(lambda a, b: jnp.where(jnp.any(action != 0), a, b), new, st), None
 
         st, _ = jax.lax.scan(move, st, (images[1:], centre[:-1], centre[1:], actions, keys[1:]))
         return st, None
@@ -430,32 +463,52 @@ def _views(world: env.World, config: Config, key: Array, starts: Array, from_spa
                  starts=jax.tree.map(lambda a: a[p + p * b + p * q:], states))
 
 
-def goal_clusters(world: env.World, config: Config, places: memory.MemoryState, views: Views,
-                  among: Array | None = None) -> Array:
-    """The cluster of every place of the world [P], -1 if it is off the map.
+def _at_place(world: env.World, config: Config, trace: Trace) -> Array:
+    """[P, N] bool: exploration image n was taken at place p -- within `success_radius` of
+    its site, facing its block (±0.5 rad)."""
+    sites = jnp.asarray([world.places[w] for w in world.places], jnp.float32)
+    near = jnp.linalg.norm(trace.poses[None, :, :2] - sites[:, None, :2], axis=-1) <= config.success_radius
+    facing = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[None, :, 2] - sites[:, None, 2])))) <= 0.5
+    return near & facing
 
-    `goal_by="image"`: the image seen at the site, localized. `"word"`: the word was bound
-    to views of the place (Sec. 5.5, `symbols.bind_index`) and names its cluster now."""
+
+def goal_places(world: env.World, config: Config, places: memory.MemoryState, views: Views, trace: Trace,
+                among: Array | None = None) -> tuple[Array, Array]:
+    """(cluster [P], places [P, C] bool) of every place of the world; cluster -1 if it is
+    off the map. `places` is the goal as a set (a word names every place it is bound to).
+
+    `goal_by="image"`: the image seen at the site, localized. `"word"` (Sec. 5.5): the word
+    is bound (`symbols.bind_index`) to the exploration's own images taken at the place --
+    the teacher names the place when the robot is there, as the guide does on arriving at
+    each box (Sec. 5.6, "binding the symbol to the training data during the learning
+    phase") -- or, with `word_binding="views"` or for a place the exploration never
+    reached, to views of the place shown with the word."""
     words = tuple(world.places)
     labels = memory.place_labels(places, config.place_unit)
+    c = places.capacity
     if config.goal_by == "image":
-        return jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels, among)[0])(views.goal)
+        cluster = jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels, among)[0])(views.goal)
+        return cluster, jnp.arange(c)[None, :] == cluster[:, None]
+    visited = _at_place(world, config, trace)
+    if config.word_binding == "views":
+        visited = jnp.zeros_like(visited)
     lexicon = symbols.init(words, slots_per_word=8, dim=places.dim)
     for i in range(len(words)):
-        lexicon = symbols.bind_index(lexicon, i, places, views.bind[i])
-    return jax.vmap(lambda i: symbols.place_of_index(lexicon, i, places, labels)[0])(jnp.arange(len(words)))
+        seen = jnp.where(visited[i][:, None], trace.centre, jnp.nan)  # rows that are not finite bind nothing
+        shown = jnp.where(jnp.any(visited[i]), jnp.nan, views.bind[i])
+        lexicon = symbols.bind_index(lexicon, i, places, jnp.concatenate([seen, shown]))
+    index = jnp.arange(len(words))
+    cluster = jax.vmap(lambda i: symbols.place_of_index(lexicon, i, places, labels)[0])(index)
+    return cluster, jax.vmap(lambda i: symbols.places_of_index(lexicon, i, places, labels))(index)
 
 
 def _recall_at_1(world, config, places, trace, views):
     words = tuple(world.places)
-    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
     labels = memory.place_labels(places, config.place_unit)
     explored = labels[memory.predict(places, trace.centre)[0]]  # [N] place of every exploration image
-    near = jnp.linalg.norm(trace.poses[None, :, :2] - sites[:, None, :2], axis=-1) <= config.success_radius
-    facing = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[None, :, 2] - sites[:, None, 2])))) <= 0.5
     c = places.capacity
     contains = jnp.zeros((len(words), c + 1), bool).at[
-        jnp.arange(len(words))[:, None], jnp.where(near & facing, explored[None, :], c)].set(True)[:, :c]
+        jnp.arange(len(words))[:, None], jnp.where(_at_place(world, config, trace), explored[None, :], c)].set(True)[:, :c]
     cluster, _, ok = jax.vmap(lambda x: localize.localize(places, x, config.sigma, labels))(
         views.query.reshape(-1, places.dim))
     hits = ok & contains[views.query_place.reshape(-1), jnp.maximum(cluster, 0)]
@@ -495,7 +548,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     views = _views(world, config, k_views, start_poses, from_spawn, trace.encoder)
     labels = memory.place_labels(state.places, config.place_unit)
     among = localize.on_map(the_map.cost, labels) if config.localize_on_map else None
-    clusters_of_place = goal_clusters(world, config, state.places, views, among)
+    clusters_of_place, places_of_place = goal_places(world, config, state.places, views, trace, among)
     train_goal = jax.vmap(lambda x: localize.localize(state.places, x, config.sigma, labels, among)[0])(
         trace.centre[goal_index])
     goals = jnp.where(goal_is_train, train_goal, clusters_of_place[jnp.minimum(goal_index, len(words) - 1)])
@@ -508,13 +561,14 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                                                        config.goal_hypotheses, among))(goal_image)
     one_goal = jnp.arange(state.places.capacity)[None, :] == goals[:, None]
     by_image = goal_is_train | (config.goal_by == "image")
-    goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, one_goal)
+    named = places_of_place[jnp.minimum(goal_index, len(words) - 1)] | one_goal  # a word names all its places
+    goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, named)
 
     def task(start, goal, goal_mask, target, k):
         result = navigate.run(world, state.places, the_map, start, goal, k, config.nav_moves, config.sigma,
                               baseline_target=target if config.baseline else None, radius=config.success_radius,
                               labels=labels, goal_mask=goal_mask, hypotheses=config.hypotheses,
-                              among=among, encoder=trace.encoder)
+                              among=among, encoder=trace.encoder, failure_penalty=config.failure_penalty)
         episode, base_success = result if config.baseline else (result, jnp.bool_(False))
         episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         final = episode.poses[-1]

@@ -69,7 +69,20 @@ def _empty_plan(c: int, action_dim: int) -> graph.Plan:
                       assoc_index=jnp.full((c,), -1, jnp.int32), reachable=jnp.bool_(False))
 
 
-def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, encoder, carry, image):
+FAILED_EDGES = 8  # the most recent arrival mismatches a navigator remembers
+
+
+def _distrusted(the_map: graph.Map, failed: Array, penalty: float | Array) -> graph.Map:
+    """The map with `penalty` added to the cost of every remembered failed fragment
+    `failed` [K, 2] (from, to; capacity = none): a route the robot just saw fail is taken
+    again only if no other route is `penalty` fragments shorter."""
+    cost = the_map.cost.at[failed[:, 0], failed[:, 1]].add(penalty, mode="drop")
+    return graph.Map(cost=cost, assoc_index=the_map.assoc_index, support=the_map.support, action=the_map.action,
+                     places=the_map.places)
+
+
+def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, encoder, penalty, carry,
+            image):
     """One navigation decision from the image just taken: localize, check the arrival,
     replan if needed, and pick the next action (zero once the run has ended).
 
@@ -77,8 +90,12 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
     the σ_r check (`localize.candidates`): arrival is confirmed when the expected place is
     among them, and a replan starts from all of them at once (`graph.plan_multi`). The
     goal is a set of places too (`goal_mask`); the run ends REACHED when the nearest node's
-    place is in it. k = 1 with a one-place goal is the paper's rule."""
-    outcome, plan, fragment, moves, replans, first = carry
+    place is in it. k = 1 with a one-place goal is the paper's rule.
+
+    A mismatch also records the fragment that failed (`penalty` > 0, not the paper): the
+    replan then avoids it, so that an action that does not lead where its association says
+    is not retried back and forth between two places."""
+    outcome, plan, fragment, moves, replans, first, failed = carry
     c = places.capacity
     running = outcome == RUNNING
     x = encoder_lib.place_features(encoder, features.centre_window(image))
@@ -88,7 +105,11 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
     at_goal = (here >= 0) & goal_mask[jnp.maximum(here, 0)]
     expected = jnp.where(fragment < plan.num_nodes, plan.nodes[jnp.clip(fragment, 0, c - 1)], -1)
     on_plan = ok & (expected >= 0) & possible[jnp.maximum(expected, 0)] & (moves > 0)
-    fresh = graph.plan_multi(the_map, possible, goal_mask)
+    mismatch = running & ~on_plan & (moves > 0) & (fragment > 0) & (expected >= 0)
+    came_from = plan.nodes[jnp.clip(fragment - 1, 0, c - 1)]
+    slot = jnp.where(mismatch, replans % failed.shape[0], failed.shape[0])
+    failed = failed.at[slot].set(jnp.stack([came_from, expected]), mode="drop")
+    fresh = graph.plan_multi(_distrusted(the_map, failed, penalty), possible, goal_mask)
     plan = _select(running & ~on_plan, fresh, plan)
     fragment = jnp.where(running & ~on_plan, 0, fragment)
     replans = replans + (running & ok & ~at_goal & ~on_plan & (moves > 0)).astype(jnp.int32)
@@ -102,7 +123,7 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
     go = go & budget_left
     action = jnp.where(go, plan.actions[jnp.clip(fragment, 0, c - 1)], 0.0)
     step = go.astype(jnp.int32)
-    carry = (outcome, plan, fragment + step, moves + step, replans, first)
+    carry = (outcome, plan, fragment + step, moves + step, replans, first, failed)
     return carry, go, action, dict(image=image, believed=here, expected=expected, action=action)
 
 
@@ -110,7 +131,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         goal: Array, key: Array, max_moves: int = 20, sigma: float | Array = 2.0,
         baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None,
         goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None,
-        encoder: dict | None = None):
+        encoder: dict | None = None, failure_penalty: float | Array = 0.0):
     """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
     most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
     `labels` [C] are the map's place labels (default: the memory's clusters; pass
@@ -124,7 +145,8 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     `hypotheses` the number of nearest nodes kept as possible places (`_decide`); `among`
     [C] bool restricts localization to those nodes (`localize.on_map`). `encoder`: the
     learned input layer the memory was trained with (`soiam_jax.encoder`), None for raw
-    pixel windows."""
+    pixel windows. `failure_penalty` > 0 adds that cost to the fragments the robot saw
+    fail (the last `FAILED_EDGES`) when it replans; 0 is the paper's replanning."""
     goal = jnp.asarray(goal, jnp.int32)
     plan0 = _empty_plan(places.capacity, the_map.action.shape[-1])
     labels = memory.clusters(places) if labels is None else labels
@@ -132,7 +154,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         goal_mask = jnp.arange(places.capacity) == goal
     goal_mask = jnp.asarray(goal_mask, bool)
     decide = functools.partial(_decide, places, labels, the_map, goal_mask, max_moves, sigma, int(hypotheses),
-                               among, encoder)
+                               among, encoder, jnp.asarray(failure_penalty, jnp.float32))
     with_baseline = baseline_target is not None
     target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
 
@@ -155,10 +177,11 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
             s = _select(go, env.step(world, s, action), s)
         return (s, nav, base, done), dict(record, pose=pose)
 
-    nav0 = (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0)
+    no_failures = jnp.full((FAILED_EDGES, 2), places.capacity, jnp.int32)
+    nav0 = (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0, no_failures)
     (_, nav, base, done), rec = jax.lax.scan(body, (state, nav0, state, jnp.bool_(False)),
                                              (jax.random.split(key, max_moves + 1), jnp.arange(max_moves + 1)))
-    outcome, _, _, moves, replans, first = nav
+    outcome, _, _, moves, replans, first, _ = nav
     episode = Episode(outcome=outcome, moves=moves, replans=replans, first_plan=first, poses=rec["pose"],
                       images=rec["image"], believed=rec["believed"], expected=rec["expected"],
                       actions=rec["action"])

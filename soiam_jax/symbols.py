@@ -276,6 +276,25 @@ def place_of_index(lexicon: Lexicon, index, state: MemoryState, labels: Array | 
     return jnp.where(ok, cluster, _NO_SLOT).astype(jnp.int32), ok
 
 
+def places_of_index(lexicon: Lexicon, index, state: MemoryState, labels: Array | None = None) -> Array:
+    """Every current place [C] bool that the word with index `index` names: the places of
+    its bound slots that still hold their node (as in `place_of_index`). With places that
+    are single nodes a word is bound to several views of its place, and arriving at any
+    of them is arriving at the place; `place_of_index` returns the majority one."""
+    _check_state(lexicon, state, "places_of")
+    index = jnp.asarray(index, jnp.int32)
+    in_range = (index >= 0) & (index < lexicon.num_words)
+    i = jnp.clip(index, 0, lexicon.num_words - 1)
+    c = state.capacity
+    labels = clusters(state) if labels is None else labels
+    bound, anchor = lexicon.bound[i], lexicon.anchor[i]
+    used = (bound >= 0) & (bound < c)
+    slot = jnp.clip(bound, 0, c - 1)
+    near = _nearest_live(state, anchor)
+    live = used & state.alive[slot] & (near >= 0) & (labels[slot] == labels[jnp.maximum(near, 0)]) & in_range
+    return jnp.zeros((c,), bool).at[jnp.where(live, labels[slot], c)].set(True, mode="drop")
+
+
 _place_of_index_jit = jax.jit(place_of_index)
 
 

@@ -84,3 +84,29 @@ def test_photos_and_digits_are_upright_and_not_mirrored():
 
     upright, mirrored, flipped = corr(small), corr(small[:, ::-1]), corr(small[::-1])
     assert upright > 0.3 and upright > mirrored + 0.15 and upright > flipped + 0.15
+
+
+def test_mip_filter_averages_textures_over_the_pixel_footprint(world):
+    """`texture_filter="mip"`: each level is the block mean of the texture (NumPy); a
+    rendered photo keeps its mean gray level but loses the texel-to-texel aliasing (less
+    pixel-to-pixel variation than one texel per ray); untextured pixels are unchanged."""
+    model, data, mx, dx = world
+    nearest, mip = camera.make_camera(model), camera.make_camera(model, texture_filter="mip")
+    base = np.asarray(nearest.textures[0])
+    for level in range(1, mip.textures.shape[0]):
+        b = 2 ** level
+        t = base.shape[-1] // b
+        means = base.reshape(base.shape[0], t, b, t, b).mean(axis=(2, 4))
+        np.testing.assert_allclose(np.asarray(mip.textures[level])[:, ::b, ::b], means, atol=1e-6)
+    render = jax.jit(lambda spec, d: camera.render(spec, mx, d), static_argnums=())
+    sharp, smooth = (np.asarray(render(spec, dx)) for spec in (nearest, mip))
+    _, geom, _ = camera.cast(nearest, mx, dx)
+    geom = np.asarray(geom)
+    block = geom == model.geom("block_camera").id
+    assert abs(sharp[block].mean() - smooth[block].mean()) < 0.03
+    inside = block[:, 1:] & block[:, :-1]
+    assert np.abs(np.diff(smooth, axis=1))[inside].mean() < np.abs(np.diff(sharp, axis=1))[inside].mean()
+    plain = model.geom_matid[np.maximum(geom, 0)] < 0
+    np.testing.assert_array_equal(smooth[plain & (geom >= 0)], sharp[plain & (geom >= 0)])
+    with pytest.raises(ValueError, match="texture_filter"):
+        camera.make_camera(model, texture_filter="linear")

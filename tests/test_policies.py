@@ -70,3 +70,23 @@ def test_guide_to_each_numbered_box_turns_the_paper_way():
             f"box {word}: turned again after the spin: yaw steps {dyaw.round(2)}")
         final = after[i, -1, :2]
         assert np.linalg.norm(final - target) < 0.1, f"box {word}: ended at {final}, place at {target}"
+
+
+def test_guide_turns_the_robot_once_around_before_leaving_the_centre():
+    """Sec. 5.6: "letting the robot in the center of the place, turning the robot around;
+    then guiding the robot to a box". With `guide_turn_around` the simulator's yaw turns a
+    full circle in the guide's direction (clockwise for box one) at `guide_spin` before the
+    robot leaves the centre, and the leg still ends at the box's place."""
+    from soiam_jax import experiment
+    config = experiment.Config(scene="exp3_symbols", policy="guide", guide_targets=("one",), explore_moves=32,
+                               guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2)
+    world = experiment.load_world(config)
+    seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(3))
+    poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
+    moved = np.linalg.norm(poses[:, :2] - poses[0, :2], axis=-1)
+    leaves = int(np.argmax(moved > 0.01))  # first image away from the centre
+    turn = -np.diff(np.unwrap(poses[:leaves, 2]))  # clockwise = negative yaw
+    assert turn.sum() >= 2 * np.pi, turn.sum()
+    assert (turn > -1e-3).all()  # one direction only
+    assert np.all(np.abs(actions[:12]) == np.float32(0.2))  # spinning at guide_spin first
+    assert np.linalg.norm(poses[-1, :2] - np.asarray(world.places["one"][:2])) < 0.05

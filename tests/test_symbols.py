@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import soiam_jax as sj
-from soiam_jax import symbols
+from soiam_jax import memory, symbols
 from soiam_jax.memory import refresh_caches
 
 WORDS = ("ichi", "ni", "san", "yon")
@@ -278,3 +278,21 @@ def test_invalid_sizes():
     lexicon = symbols.init(WORDS, slots_per_word=5, dim=DIM)
     assert lexicon.bound.shape == (4, 5) and lexicon.anchor.shape == (4, 5, DIM)
     assert lexicon.num_words == 4 and lexicon.slots_per_word == 5 and lexicon.dim == DIM
+
+
+def test_places_of_names_every_bound_node(world):
+    """With single-node places a word names all the nodes it was bound to; checked against
+    the slots `bind` stored (the nearest node of each shown image, NumPy)."""
+    state, lexicon = world["state"], world["lexicon"]
+    labels = memory.node_labels(state)
+    alive = np.asarray(state.alive)
+    for i, word in enumerate(WORDS):
+        mask = np.asarray(symbols.places_of_index(lexicon, i, state, labels))
+        bound = np.asarray(lexicon.bound[i])
+        expected = np.zeros(state.capacity, bool)
+        expected[bound[(bound >= 0) & alive[np.maximum(bound, 0)]]] = True
+        np.testing.assert_array_equal(mask, expected)
+        assert mask.sum() >= 2  # several nodes per place: the set is more than the majority node
+        node, _ = symbols.place_of_index(lexicon, i, state, labels)
+        assert mask[int(node)]
+    assert not np.asarray(symbols.places_of_index(lexicon, len(WORDS), state, labels)).any()  # out of range

@@ -62,7 +62,8 @@ def _site_pose(model, site):
 def load_world(scene: str | pathlib.Path, **options) -> World:
     """Load an arena by name (a file in scenes/) or path, checking DESIGN.md's conventions:
     an `epuck` body with an `eye` camera, at least one `place_<word>` site. Errors name the
-    file and the problem."""
+    file and the problem. `options` are `World` fields, and `texture_filter` for the camera
+    (`camera.make_camera`)."""
     path = pathlib.Path(scene)
     if not path.suffix:
         path = SCENES / f"{scene}.xml"
@@ -85,7 +86,8 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
     places = {n[len("place_"):]: _site_pose(model, i) for i, n in enumerate(names) if n.startswith("place_")}
     spawns = tuple(_site_pose(model, i) for i, n in enumerate(names) if n.startswith("spawn_"))
     root = int(model.jnt_qposadr[model.joint("epuck_root").id])
-    return World(model=model, mx=mjx.put_model(model), camera=camera.make_camera(model),
+    spec = camera.make_camera(model, texture_filter=options.pop("texture_filter", "nearest"))
+    return World(model=model, mx=mjx.put_model(model), camera=spec,
                  places=places, spawns=spawns or ((0.0, 0.0, 0.0),), root=root, **options)
 
 

@@ -19,8 +19,13 @@ def random_action(key: Array, pose: Array) -> Array:
     return jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0)
 
 
+def spin_action(clockwise: Array, speed: float) -> Array:
+    """Turn on the spot at `speed` (a fraction of full wheel speed) in the guide's direction."""
+    return speed * jnp.where(clockwise, jnp.array([1.0, -1.0]), jnp.array([-1.0, 1.0]))
+
+
 def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0.08,
-                 facing: float = 0.15, turn_per_move: float = 2.4) -> Array:
+                 facing: float = 0.15, turn_per_move: float = 2.4, max_spin: float = 1.0) -> Array:
     """Experiment 4's guide: turn on the spot (clockwise for odd boxes, anticlockwise for
     even ones) until facing `target` (x, y), then drive to it, steering; stop within
     `arrive` metres. Uses the true pose: the guide is a person watching the robot.
@@ -28,17 +33,24 @@ def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0
     the last turn is slowed down to land within `facing` of the target direction. Steering
     while driving corrects a little less than the heading error per move (a steer s turns
     about turn_per_move * s / (1 + |s|)): overshooting past `facing` on the far side would
-    start another, almost full, turn in the guide's direction."""
+    start another, almost full, turn in the guide's direction. `max_spin` caps the spin's
+    wheel speed (a fraction of full speed), so that turning views lie closer together."""
     delta = target - pose[:2]
     error = jnp.angle(jnp.exp(1j * (jnp.arctan2(delta[1], delta[0]) - pose[2])))
     # Remaining turn in the guide's direction (clockwise = negative yaw change).
     remaining = jnp.where(clockwise, jnp.mod(-error, 2 * jnp.pi), jnp.mod(error, 2 * jnp.pi))
-    speed = jnp.clip(remaining / turn_per_move, 0.05, 1.0)
-    spin = speed * jnp.where(clockwise, jnp.array([1.0, -1.0]), jnp.array([-1.0, 1.0]))
+    speed = jnp.clip(remaining / turn_per_move, 0.05, max_spin)
+    spin = spin_action(clockwise, speed)
     steer = jnp.clip(error / turn_per_move, -0.5, 0.5)
     drive = jnp.array([1.0 - steer, 1.0 + steer]) / (1.0 + jnp.abs(steer))
     action = jnp.where(jnp.abs(error) > facing, spin, drive)
     return jnp.where(jnp.linalg.norm(delta) < arrive, jnp.zeros(2), action)
+
+
+def turned(before: Array, after: Array, clockwise: Array) -> Array:
+    """Yaw turned from pose `before` to `after` in the guide's direction (rad, signed)."""
+    change = jnp.angle(jnp.exp(1j * (after[2] - before[2])))
+    return jnp.where(clockwise, -change, change)
 
 
 def explore(world: env.World, state: env.EnvState, key: Array, moves: int, policy):
