@@ -26,8 +26,8 @@ associations (one guided leg's) that does not lead to the goal.
 
 Session 4, the Exp 4 protocol (exp3_symbols, guide to one..four, goal by word, 8 seeds x 4
 rooms, CPU; success / random walk): 96 moves in legs of 24 as before 1/32 (no_path 30/32).
-The options below follow the paper's text more closely; together they reach 5/32 against
-3/32 for the random walk, so they stay off by default until a full re-measure:
+The options below follow the paper's text more closely; together they reach 4/32 (5/32
+with learned features) against 3/32 for the random walk, so they stay off by default until a full re-measure:
 `guide_turn_around` + `guide_spin=0.2` (each leg first turns the robot once around at the
 centre, 0.48 rad a move, legs of 32 moves): the legs' chains now meet on the ring of centre
 views (path found 9 % -> 34 %), 0/32. `word_binding="visit"`: the site views had bound
@@ -35,7 +35,7 @@ views (path found 9 % -> 34 %), 0/32. `word_binding="visit"`: the site views had
 goal nodes are the right ones. `windows=1` + `train_centre`, `hypotheses=4`,
 `nav_moves=40`, `failure_penalty=10` (a fragment seen to fail costs 10 more when
 replanning, breaking the two-place loops seen in the episodes): 4/32; with
-`features=learned` 5/32 (path found 100 %). The remaining failures are `out_of_moves` at
+`features=learned` and `texture_filter="mip"` 5/32 (path found 100 %). The remaining failures are `out_of_moves` at
 the centre: each leg's ring view at a heading is a different node (raw pixels decorrelate
 within ~0.03 rad of yaw, measured), so the robot turns from ring to ring without finding
 the one leg whose chain leads to the goal. `texture_filter="mip"` (anti-aliased camera)
@@ -155,6 +155,8 @@ class Config:
         for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.guide_spin > 1.0:
+            problems.append(f"guide_spin is a fraction of full wheel speed, at most 1, got {self.guide_spin}")
         if not -1.0 <= self.nav_brightness <= 1.0:
             problems.append(f"nav_brightness must be in [-1, 1], got {self.nav_brightness}")
         if self.policy == "guide" and self.explore_moves < self.guide_leg_moves:
@@ -363,7 +365,9 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
     """Learn an exploration online (Fig. 3): each image once, in the order it was taken --
     its `windows` training sub-images into the image memory, then the move's action and the
     association from the previous image (`learner.observe_next`). Features are raw windows
-    or, given `encoder`, their learned features."""
+    or, given `encoder`, their learned features. A move whose action is exactly zero (the
+    guide has arrived and waits out its leg) is not learned: standing still is no move
+    (session 4; results recorded before it learned those frames too)."""
     params = learner_params(config)
     legs, n = seen.images.shape[:2]
     featurize = functools.partial(encoder_lib.place_features, encoder)
