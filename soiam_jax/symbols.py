@@ -242,13 +242,21 @@ def bind(lexicon: Lexicon, word: str, state: MemoryState, features: Array) -> Le
     return _bind_index_jit(lexicon, index, state, padded)
 
 
+def _live_slots(bound: Array, anchor: Array, state: MemoryState, labels: Array) -> tuple[Array, Array]:
+    """(live [K] bool, slot [K]) of one word's bound slots: a slot counts while its node is
+    alive and in the same place as the node nearest to the slot's anchor now (a slot re-used
+    by a node elsewhere does not)."""
+    c = state.capacity
+    slot = jnp.clip(bound, 0, c - 1)
+    near = _nearest_live(state, anchor)
+    live = (bound >= 0) & (bound < c) & state.alive[slot] & (near >= 0) & (labels[slot] == labels[jnp.maximum(near, 0)])
+    return live, slot
+
+
 def _resolve(bound: Array, anchor: Array, state: MemoryState, labels: Array) -> tuple[Array, Array]:
     """Majority current cluster of one word's bound slots [K] (see `place_of_index`)."""
     c = state.capacity
-    used = (bound >= 0) & (bound < c)
-    slot = jnp.clip(bound, 0, c - 1)
-    near = _nearest_live(state, anchor)  # node nearest to each anchor now
-    live = used & state.alive[slot] & (near >= 0) & (labels[slot] == labels[jnp.maximum(near, 0)])
+    live, slot = _live_slots(bound, anchor, state, labels)
     votes = jnp.zeros((c + 1,), jnp.int32).at[jnp.where(live, labels[slot], c)].add(1)[:c]
     ok = jnp.any(live)
     cluster = jnp.where(ok, jnp.argmax(votes), _NO_SLOT).astype(jnp.int32)  # argmax: smallest on ties
@@ -287,11 +295,8 @@ def places_of_index(lexicon: Lexicon, index, state: MemoryState, labels: Array |
     i = jnp.clip(index, 0, lexicon.num_words - 1)
     c = state.capacity
     labels = clusters(state) if labels is None else labels
-    bound, anchor = lexicon.bound[i], lexicon.anchor[i]
-    used = (bound >= 0) & (bound < c)
-    slot = jnp.clip(bound, 0, c - 1)
-    near = _nearest_live(state, anchor)
-    live = used & state.alive[slot] & (near >= 0) & (labels[slot] == labels[jnp.maximum(near, 0)]) & in_range
+    live, slot = _live_slots(lexicon.bound[i], lexicon.anchor[i], state, labels)
+    live = live & in_range
     return jnp.zeros((c,), bool).at[jnp.where(live, labels[slot], c)].set(True, mode="drop")
 
 
