@@ -40,7 +40,11 @@ the centre: each leg's ring view at a heading is a different node (raw pixels de
 within ~0.03 rad of yaw, measured), so the robot turns from ring to ring without finding
 the one leg whose chain leads to the goal. `texture_filter="mip"` (anti-aliased camera)
 does not change that decorrelation (distance of centre windows at 0.01 rad: 3.1 vs 3.5,
-of unrelated views 8.7).
+of unrelated views 8.7). Tried on top of the 4/32 setting and reverted: localizing with the
+best of 13 sideways-shifted test windows (up to 12 px, a pixel ≈ 0.02 rad of yaw) 2/32
+(with `hypotheses=4`); every leg starting at the spawn's heading (the legs' rings then
+coincide) 0/32 with the shifted windows and 1/32 with `hypotheses=4`, 12-14 of 32 runs
+`lost`: one ring every 0.48 rad leaves most test headings off the map.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
