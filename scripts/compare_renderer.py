@@ -12,7 +12,7 @@ docs/camera_vs_renderer.png with, per place:
 The row titles give the segmentation agreement (fraction of pixels on the same geom) and
 Pearson r of (1) against (2), over the image and over the block's pixels.
 
-    python scripts/compare_renderer.py [--out docs/camera_vs_renderer.png]
+    python scripts/compare_renderer.py [--out docs/camera_vs_renderer.png] [--texture-filter mip]
 
 Runs headless with EGL (MUJOCO_GL=egl, the default here; Debian: apt-get install libegl1
 libegl-mesa0 libgl1-mesa-dri) or OSMesa (MUJOCO_GL=osmesa, libosmesa6).
@@ -84,12 +84,14 @@ def mirrored_faces(model, data, geom, points):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="docs/camera_vs_renderer.png")
+    parser.add_argument("--texture-filter", choices=camera.FILTERS, default="nearest",
+                        help="our camera's texture lookup (camera.make_camera); MuJoCo's renderer mipmaps")
     args = parser.parse_args()
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    world = env.load_world("exp1_blocks")
+    world = env.load_world("exp1_blocks", texture_filter=args.texture_filter)
     plain_model = unlit_model(world.model)
     plain, mirrored = mujoco.Renderer(plain_model, 40, 40), mujoco.Renderer(unlit_model(world.model, True), 40, 40)
     big = mujoco.Renderer(world.model, 160, 160)

@@ -182,3 +182,26 @@ def test_camera_matches_mujoco_renderer(setup):
         f"camera disagrees with mujoco.Renderer at {failures} (need segment >= {SEGMENT_MIN}, r >= {R_IMAGE_MIN}, "
         f"r_block >= {R_BLOCK_MIN}, mae <= {MAE_MAX}, geom_mean <= {GEOM_MEAN_MAX}):\n{table}")
     print("\n" + table)
+
+
+def test_mip_filtered_camera_is_closer_to_mujoco_renderer(setup):
+    """MuJoCo's renderer mipmaps its textures; our `texture_filter="mip"` camera, which
+    averages each pixel's texture footprint, must agree with it better than one texel per
+    ray does: lower mean |difference| at every pose, higher correlation on average
+    (measured: r 0.92-0.95 -> 0.95-0.99 at the places, `scripts/compare_renderer.py`)."""
+    world, reference = setup
+    m = world.model
+    mip = env.load_world("exp1_blocks", texture_filter="mip").camera
+    render = jax.jit(lambda spec, d: camera.render(spec, world.mx, d))
+    cast = jax.jit(lambda d: camera.cast(world.camera, world.mx, d)[1:])
+    poses = [(word, world.places[word][2]) for word in PLACES] + [("centre", yaw) for yaw in CENTRE_YAWS]
+    r_gain = []
+    for where, yaw in poses:
+        data = pose_data(world, reference.model, where, yaw)
+        d = mjx.put_data(m, data)
+        geom, points = map(np.asarray, cast(d))
+        ref = reference.images(data, geom, points)[0]
+        sharp, smooth = np.asarray(render(world.camera, d)), np.asarray(render(mip, d))
+        assert np.abs(smooth - ref).mean() < np.abs(sharp - ref).mean(), (where, yaw)
+        r_gain.append(_r(smooth, ref) - _r(sharp, ref))
+    assert np.mean(r_gain) > 0.01, r_gain
