@@ -25,9 +25,13 @@ walk 1/32 in each). Most runs end `no_path` once the robot localizes on a chain 
 associations (one guided leg's) that does not lead to the goal.
 
 Session 4, the Exp 4 protocol (exp3_symbols, guide to one..four, goal by word, 8 seeds x 4
-rooms, CPU; success / random walk): 96 moves in legs of 24 as before 1/32 (no_path 30/32).
+rooms, CPU, key 0, the seeds the options were chosen on; success / random walk): 96 moves in
+legs of 24 as before 1/32 (no_path 30/32).
 The options below follow the paper's text more closely; together they reach 4/32 (5/32
-with learned features) against 3/32 for the random walk, so they stay off by default until a full re-measure:
+with learned features) against 3/32 for the random walk. On 32 other seeds (key 1, x 4
+rooms): 32/128 = 25 % [18, 33] against the random walk's 10/128, and 1/128 for the old
+protocol; with learned features + mip 28/128. They stay off by default (the recorded
+results used the old ones):
 `guide_turn_around` + `guide_spin=0.2` (each leg first turns the robot once around at the
 centre, 0.48 rad a move, legs of 32 moves): the legs' chains now meet on the ring of centre
 views (path found 9 % -> 34 %), 0/32. `word_binding="visit"`: the site views had bound
