@@ -30,7 +30,8 @@ legs of 24 as before 1/32 (no_path 30/32).
 The options below follow the paper's text more closely; together they reach 4/32 (5/32
 with learned features) against 3/32 for the random walk. On 32 other seeds (key 1, x 4
 rooms): 32/128 = 25 % [18, 33] against the random walk's 10/128, and 1/128 for the old
-protocol; with learned features + mip 28/128. They stay off by default (the recorded
+protocol; with learned features + mip 28/128. On the sweep's seeds 0-31 (README command):
+23/128 = 18 % against 12/128. They stay off by default (the recorded
 results used the old ones):
 `guide_turn_around` + `guide_spin=0.2` (each leg first turns the robot once around at the
 centre, 0.48 rad a move, legs of 32 moves): the legs' chains now meet on the ring of centre

@@ -5,9 +5,10 @@ ends with a recorded outcome; success is the simulator's ground truth (recompute
 the true poses); one compilation serves every seed; the same key gives the same result;
 Experiment 2's second phase continues from the first one's memories; Experiment 3's
 commands parse and its words name places of the map. Success against the random-walk
-baseline is asserted in the one protocol where it is clearly above it (guided training in
-the Experiment 1 room, 64 seeds); elsewhere it is measured in results/REPORT.md and printed
-here, and the README says why it is low.
+baseline is asserted in the two protocols where it is clearly above it (guided training in
+the Experiment 1 room, 64 seeds; Experiment 4 with the paper-faithful options, 32 seeds);
+elsewhere it is measured in results/REPORT.md and printed here, and the README says why it
+is low.
 """
 
 import dataclasses
@@ -122,4 +123,29 @@ def test_exp1_guided_navigator_beats_the_random_walk():
     ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
     _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
     print(f"exp1 guided, 64 seeds: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
+    assert p < 0.01
+
+
+EXP4_PROTOCOL = dict(scene="exp3_symbols", policy="guide", guide_targets=("one", "two", "three", "four"),
+                     goal_by="word", tasks=("spawn>one", "spawn>two", "spawn>three", "spawn>four"),
+                     explore_moves=128, guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2,
+                     word_binding="visit", windows=1, train_centre=True, hypotheses=4, nav_moves=40,
+                     failure_penalty=10.0)
+
+
+def test_exp4_paper_protocol_beats_the_random_walk():
+    """Experiment 4 (Sec. 5.6) with the options that follow the paper's text (each leg turns
+    the robot around first, words bound at the boxes, failed fragments distrusted; README):
+    start at the centre facing a random way, goal by room name, 32 seeds x 4 rooms, true
+    successes against the random walk of the same runs, one-sided Fisher exact test.
+    Measured: 32/128 against 10/128, p = 1.5e-4 (the old protocol: 1/128)."""
+    from scipy.stats import fisher_exact
+
+    config = experiment.Config(**EXP4_PROTOCOL)
+    world, fn = experiment.compile_run(config)
+    out = fn(jax.random.split(jax.random.key(1), 32))
+    m = _check_outcomes_and_ground_truth(world, config, out)
+    ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
+    _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
+    print(f"exp4 protocol, 32 seeds: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
     assert p < 0.01
