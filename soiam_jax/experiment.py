@@ -374,8 +374,8 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
     """Learn an exploration online (Fig. 3): each image once, in the order it was taken --
     its `windows` training sub-images into the image memory, then the move's action and the
     association from the previous image (`learner.observe_next`). Features are raw windows
-    or, given `encoder`, their learned features. A move whose action is exactly zero (the
-    guide has arrived and waits out its leg) is not learned: standing still is no move
+    or, given `encoder`, their learned features. With the guide, a move whose action is
+    exactly zero (the guide has arrived and waits out its leg) is not learned: standing still is no move
     (session 4; results recorded before it learned those frames too)."""
     params = learner_params(config)
     legs, n = seen.images.shape[:2]
@@ -393,6 +393,8 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
             image, before, after, action, k_win = inputs
             new, _ = learner.observe_next(params, st, before, action, featurize(_train_windows(config, k_win, image)),
                                           after, config.place_unit)
+            if config.policy != "guide":  # only the guide stands still (random actions are never exactly 0)
+                return new, None
             # The guide's zero action means its leg is over: standing still teaches nothing.
             return jax.tree.map(lambda a, b: jnp.where(jnp.any(action != 0), a, b), new, st), None
 

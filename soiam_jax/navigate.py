@@ -81,6 +81,14 @@ def _distrusted(the_map: graph.Map, failed: Array, penalty: float | Array) -> gr
                      places=the_map.places)
 
 
+def _penalty(failure_penalty):
+    """None for a literal 0 (the paper's replanning, compiled without the failure memory),
+    else the penalty as a float32 array (it may be traced, e.g. vmapped over a sweep)."""
+    if isinstance(failure_penalty, (int, float)) and failure_penalty == 0:
+        return None
+    return jnp.asarray(failure_penalty, jnp.float32)
+
+
 def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, among, encoder, penalty, carry,
             image):
     """One navigation decision from the image just taken: localize, check the arrival,
@@ -105,11 +113,14 @@ def _decide(places, labels, the_map, goal_mask, max_moves, sigma, hypotheses, am
     at_goal = (here >= 0) & goal_mask[jnp.maximum(here, 0)]
     expected = jnp.where(fragment < plan.num_nodes, plan.nodes[jnp.clip(fragment, 0, c - 1)], -1)
     on_plan = ok & (expected >= 0) & possible[jnp.maximum(expected, 0)] & (moves > 0)
-    mismatch = running & ~on_plan & (moves > 0) & (fragment > 0) & (expected >= 0)
-    came_from = plan.nodes[jnp.clip(fragment - 1, 0, c - 1)]
-    slot = jnp.where(mismatch, replans % failed.shape[0], failed.shape[0])
-    failed = failed.at[slot].set(jnp.stack([came_from, expected]), mode="drop")
-    fresh = graph.plan_multi(_distrusted(the_map, failed, penalty), possible, goal_mask)
+    if penalty is None:  # the paper's replanning: no memory of failures, nothing added to the hot path
+        fresh = graph.plan_multi(the_map, possible, goal_mask)
+    else:
+        mismatch = running & ~on_plan & (moves > 0) & (fragment > 0) & (expected >= 0)
+        came_from = plan.nodes[jnp.clip(fragment - 1, 0, c - 1)]
+        slot = jnp.where(mismatch, replans % failed.shape[0], failed.shape[0])
+        failed = failed.at[slot].set(jnp.stack([came_from, expected]), mode="drop")
+        fresh = graph.plan_multi(_distrusted(the_map, failed, penalty), possible, goal_mask)
     plan = _select(running & ~on_plan, fresh, plan)
     fragment = jnp.where(running & ~on_plan, 0, fragment)
     replans = replans + (running & ok & ~at_goal & ~on_plan & (moves > 0)).astype(jnp.int32)
@@ -154,7 +165,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         goal_mask = jnp.arange(places.capacity) == goal
     goal_mask = jnp.asarray(goal_mask, bool)
     decide = functools.partial(_decide, places, labels, the_map, goal_mask, max_moves, sigma, int(hypotheses),
-                               among, encoder, jnp.asarray(failure_penalty, jnp.float32))
+                               among, encoder, _penalty(failure_penalty))
     with_baseline = baseline_target is not None
     target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
 

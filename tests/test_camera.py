@@ -98,7 +98,7 @@ def test_mip_filter_averages_textures_over_the_pixel_footprint(world):
         t = base.shape[-1] // b
         means = base.reshape(base.shape[0], t, b, t, b).mean(axis=(2, 4))
         np.testing.assert_allclose(np.asarray(mip.textures[level])[:, ::b, ::b], means, atol=1e-6)
-    render = jax.jit(lambda spec, d: camera.render(spec, mx, d), static_argnums=())
+    render = jax.jit(lambda spec, d: camera.render(spec, mx, d))
     sharp, smooth = (np.asarray(render(spec, dx)) for spec in (nearest, mip))
     _, geom, _ = camera.cast(nearest, mx, dx)
     geom = np.asarray(geom)
