@@ -19,7 +19,8 @@ What runs (Tangruamsub et al., IEICE 2012, Sec. 5; scenes/ holds the arenas):
          and after phase 2 (expected: reached).
   Exp 3  exp3_symbols, goals by word: "ichi kara ni e ite", "san kara yon e ite" and the English
          forms, parsed with symbols.parse_command.
-  Exp 4  exp3_symbols, guided exploration (one leg per numbered box), spawn -> room by its name
+  Exp 4  exp3_symbols, guided exploration (one leg per numbered box, each first turning the
+         robot around at the centre: experiment.EXP4_PROTOCOL), spawn -> room by its name
          (Table 2: about 90 %).
   Robustness: more image noise, action noise (Exp 1 arena), a start never seen in training and
          an unreachable goal (Exp 2 after phase 1): every run ends with a recorded outcome.
@@ -57,7 +58,6 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 EXPERIMENTS = ("exp1", "exp2", "exp3", "exp4")
 COMMANDS = ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four")
-EXP4_ROOMS = ("one", "two", "three", "four")
 PAPER_GOAL_IMAGES = (40, 100)  # Fig. 12: the 40th and the 100th training images as goals
 
 # Exploration moves per experiment; the rest of Config keeps its defaults (other work tunes them).
@@ -808,8 +808,7 @@ def main(argv=None) -> int:
             configs["exp3"].tasks_for(worlds["exp3"])
         if "exp4" in only:
             legs = sizes["exp4_legs"]
-            c4 = make(scene="exp3_symbols", policy="guide", guide_targets=EXP4_ROOMS, goal_by="word",
-                      tasks=tuple(f"spawn>{r}" for r in EXP4_ROOMS))
+            c4 = make(**experiment.EXP4_PROTOCOL)  # the paper's Sec. 5.6 read closely (experiment.py)
             configs["exp4"] = dataclasses.replace(c4, explore_moves=legs * c4.guide_leg_moves)
             worlds["exp4"] = experiment.load_world(configs["exp4"])
             configs["exp4"].tasks_for(worlds["exp4"])
@@ -1215,10 +1214,18 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
     if "exp4" in E:
         e, c = E["exp4"], configs["exp4"]
         add("## Experiment 4: combined, guided training, goal by room name (Sec. 5.6, Table 2)\n")
-        add(f"Guided exploration: {c.explore_moves // c.guide_leg_moves} legs of {c.guide_leg_moves} moves, each from "
-            f"the centre to one numbered box in turn ({', '.join(c.guide_targets)}), turning clockwise for odd box "
-            f"numbers. Test: start at the centre facing a random direction, goal given by the room's name. The paper's "
-            f"per-room values of Table 2 are not in the text we have; Sec. 5.7 gives about 90 % overall.\n")
+        turn = (f"first turns the robot once around at the centre ({c.guide_spin:g} of full wheel speed), then "
+                if c.guide_turn_around else "")
+        add(f"Guided exploration: {c.explore_moves // c.guide_leg_moves} legs of {c.guide_leg_moves} moves; each leg "
+            f"starts at the centre with a random heading, {turn}drives to one numbered box in turn "
+            f"({', '.join(c.guide_targets)}), turning clockwise for odd box numbers (\"turning the robot around; then "
+            f"guiding the robot to a box\"). Words are bound to "
+            f"{'the images taken at the box' if c.word_binding == 'visit' else 'views of the box shown with them'}; "
+            f"{c.windows} training window(s) per image; {c.hypotheses} place hypotheses while navigating; "
+            f"failed fragments cost {c.failure_penalty:g} more when replanning; {c.nav_moves} moves per task "
+            f"(`experiment.EXP4_PROTOCOL`). Test: start at the centre facing a random direction, goal given by the "
+            f"room's name. The paper's per-room values of Table 2 are not in the text we have; Sec. 5.7 gives about "
+            f"90 % overall.\n")
         add(task_markdown(e["per_task"]))
         add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}.\n")
         add("![exp4](exp4_rooms.png)\n")
@@ -1360,6 +1367,12 @@ def differences(R) -> list[str]:
                    f"random walk {pct(p['baseline_success'])}; outcomes {outcomes_text(p['outcomes'])}.")
         worst = min(E["exp4"]["per_task"], key=lambda r: r["success"]["rate"])
         out.append(f"Exp 4, hardest room: `{worst['task']}` at {pct(worst['success'])}.")
+        if p["success"]["rate"] < 0.5:
+            out.append("Exp 4, why below the paper: each leg's turn at the centre leaves its own ring of views, and "
+                       "raw 24x24 pixel windows decorrelate within about 0.03 rad of yaw (measured: the centre-window "
+                       "distance of two views 0.01 rad apart is 3.1-3.5, of unrelated views 8.7), so a test start "
+                       "facing a random direction localizes on some leg's ring and turns from ring to ring; most "
+                       "failures end out_of_moves at the centre (README, 'Honest status').")
     for name, rows in (("Exp 1", E.get("exp1", {}).get("per_task")), ("Exp 2 after phase 2",
                        E.get("exp2", {}).get("after_phase2", {}).get("per_task")),
                        ("Exp 3", E.get("exp3", {}).get("per_task")), ("Exp 4", E.get("exp4", {}).get("per_task"))):

@@ -82,6 +82,7 @@ from soiam_jax.world import env, policies
 
 Array = jax.Array
 POLICIES = ("random", "guide")
+WALKS = ("uniform", "wander")
 RULES = ("soinn", "literal")
 GOALS_BY = ("image", "word")
 FEATURES = ("raw", "learned")
@@ -98,6 +99,9 @@ class Config:
     scene: str = "exp1_blocks"
     explore_moves: int = 60  # the paper's Experiment 1 took 40 images
     policy: str = "random"  # "random" (Sec. 5.2) or "guide" (Experiment 4)
+    walk: str = "uniform"  # the random walk: (L, R) uniform in [-1, 1]², or "wander": full speed ahead on
+    # random arcs, turning away when blocked (policies.wander_action); also the baseline's walk
+    wander_steer: float = 0.3  # the wander's largest wheel slow-down on an arc (0: straight lines)
     guide_targets: tuple = ()  # guide legs visit these places in turn; () = every place
     guide_leg_moves: int = 12  # moves per guided leg, each from the centre
     guide_arrive: float = 0.035  # the guide stops a leg this close (m) to the place's site (> half a move:
@@ -149,7 +153,7 @@ class Config:
                 object.__setattr__(self, name, tuple(value))
         problems = []
         for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS),
-                              ("features", FEATURES), ("word_binding", BINDINGS),
+                              ("features", FEATURES), ("word_binding", BINDINGS), ("walk", WALKS),
                               ("texture_filter", ("nearest", "mip"))):
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
@@ -164,6 +168,8 @@ class Config:
         for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 <= self.wander_steer <= 1.0:
+            problems.append(f"wander_steer is a fraction of full wheel speed in [0, 1], got {self.wander_steer}")
         if self.guide_spin > 1.0:
             problems.append(f"guide_spin is a fraction of full wheel speed, at most 1, got {self.guide_spin}")
         if not -1.0 <= self.nav_brightness <= 1.0:
@@ -263,6 +269,17 @@ class Config:
         return targets
 
 
+# Experiment 4 (Sec. 5.6) with the options that follow the paper's text (session 4, README
+# "Honest status"): each guided leg first turns the robot once around at the centre, words
+# are bound to the images taken at the boxes, failed fragments cost more when replanning.
+# Used by scripts/reproduce.py and pinned by tests/test_experiments.py.
+EXP4_PROTOCOL = dict(scene="exp3_symbols", policy="guide", guide_targets=("one", "two", "three", "four"),
+                     goal_by="word", tasks=("spawn>one", "spawn>two", "spawn>three", "spawn>four"),
+                     explore_moves=128, guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2,
+                     word_binding="visit", windows=1, train_centre=True, hypotheses=4, nav_moves=40,
+                     failure_penalty=10.0)
+
+
 def load_world(config: Config, scene: str | None = None) -> env.World:
     """The configured arena (or another, e.g. the next phase's) with its noise settings."""
     return env.load_world(scene or config.scene, action_seconds=config.action_seconds,
@@ -337,10 +354,12 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         s = env.reset(world, k_reset)
 
         def move(carry, k):
-            s, turned = carry
+            s, turned, blocked = carry
             k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
-            if config.policy == "random":
+            if config.policy == "random" and config.walk == "wander":
+                action = policies.wander_action(k_act, blocked, config.wander_steer)
+            elif config.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
                 action = policies.guide_action(pose, target, clockwise, arrive=config.guide_arrive,
@@ -349,10 +368,12 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
                 action = jnp.where(circling, policies.spin_action(clockwise, config.guide_spin), action)
             s = env.step(world, s, action)
             after = env.pose(world, s)
-            return (s, turned + policies.turned(pose, after, clockwise)), (env.observe(world, s, k_obs), after, action)
+            carry = (s, turned + policies.turned(pose, after, clockwise), policies.bumped(pose, after, action))
+            return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
-        _, (images, poses, actions) = jax.lax.scan(move, (s, jnp.float32(0.0)), jax.random.split(k_moves, moves))
+        _, (images, poses, actions) = jax.lax.scan(move, (s, jnp.float32(0.0), jnp.bool_(False)),
+                                                jax.random.split(k_moves, moves))
         return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
     _, (images, poses, actions) = jax.lax.scan(leg, None, (jax.random.split(key, legs), jnp.arange(legs)))
@@ -583,7 +604,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         result = navigate.run(world, state.places, the_map, start, goal, k, config.nav_moves, config.sigma,
                               baseline_target=target if config.baseline else None, radius=config.success_radius,
                               labels=labels, goal_mask=goal_mask, hypotheses=config.hypotheses,
-                              among=among, encoder=trace.encoder, failure_penalty=config.failure_penalty)
+                              among=among, encoder=trace.encoder, failure_penalty=config.failure_penalty,
+                              walk=config.walk, wander_steer=config.wander_steer)
         episode, base_success = result if config.baseline else (result, jnp.bool_(False))
         episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         final = episode.poses[-1]

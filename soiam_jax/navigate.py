@@ -36,7 +36,7 @@ import jax.numpy as jnp
 from soiam_jax import encoder as encoder_lib
 from soiam_jax import features, graph, localize, memory
 from soiam_jax.memory import _pytree_dataclass
-from soiam_jax.world import env
+from soiam_jax.world import env, policies
 
 Array = jax.Array
 
@@ -142,15 +142,19 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         goal: Array, key: Array, max_moves: int = 20, sigma: float | Array = 2.0,
         baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None,
         goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None,
-        encoder: dict | None = None, failure_penalty: float | Array = 0.0):
+        encoder: dict | None = None, failure_penalty: float | Array = 0.0, walk: str = "uniform",
+        wander_steer: float = 0.3):
     """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
     most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
     `labels` [C] are the map's place labels (default: the memory's clusters; pass
     `memory.node_labels(places)` for a map built over nodes).
 
     With `baseline_target` (x, y), a second robot starting from the same state runs the
-    random-walk baseline (`random_walk`) in the same scan (one physics step per move for
-    both, which halves compilation), and `(episode, baseline_success)` is returned.
+    random-walk baseline in the same scan (one physics step per move for both, which halves
+    compilation): the exploration's random walk (`walk`: "uniform" random actions or
+    "wander", `policies.wander_action`) with the same move budget and an oracle stop the
+    moment its true position is within `radius` of the target, generous to the baseline;
+    `(episode, baseline_success)` is returned.
 
     `goal_mask` [C] bool gives the goal as a set of places (default: `goal` alone) and
     `hypotheses` the number of nearest nodes kept as possible places (`_decide`); `among`
@@ -170,7 +174,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     target = jnp.zeros(2) if baseline_target is None else jnp.asarray(baseline_target, jnp.float32)
 
     def body(carry, inputs):
-        s, nav, base, done = carry
+        s, nav, base, done, blocked = carry
         k, index = inputs
         k_obs, k_base = jax.random.split(k)
         pose = env.pose(world, s)
@@ -179,18 +183,23 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
             base_pose = env.pose(world, base)
             done = done | (jnp.linalg.norm(base_pose[:2] - target) <= radius)
             stop = done | (index >= max_moves)  # the baseline gets the same move budget
-            base_action = jnp.where(stop, 0.0, jax.random.uniform(k_base, (2,), minval=-1.0, maxval=1.0))
+            if walk == "wander":
+                walked = policies.wander_action(k_base, blocked, wander_steer)
+            else:
+                walked = jax.random.uniform(k_base, (2,), minval=-1.0, maxval=1.0)
+            base_action = jnp.where(stop, 0.0, walked)
             both = jax.tree.map(lambda a, b: jnp.stack([a, b]), s, base)
             moved = jax.vmap(env.step, in_axes=(None, 0, 0))(world, both, jnp.stack([action, base_action]))
             s = _select(go, jax.tree.map(lambda a: a[0], moved), s)
             base = _select(stop, base, jax.tree.map(lambda a: a[1], moved))
+            blocked = policies.bumped(base_pose, env.pose(world, base), base_action)
         else:
             s = _select(go, env.step(world, s, action), s)
-        return (s, nav, base, done), dict(record, pose=pose)
+        return (s, nav, base, done, blocked), dict(record, pose=pose)
 
     no_failures = jnp.full((FAILED_EDGES, 2), places.capacity, jnp.int32)
     nav0 = (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0, no_failures)
-    (_, nav, base, done), rec = jax.lax.scan(body, (state, nav0, state, jnp.bool_(False)),
+    (_, nav, base, done, _), rec = jax.lax.scan(body, (state, nav0, state, jnp.bool_(False), jnp.bool_(False)),
                                              (jax.random.split(key, max_moves + 1), jnp.arange(max_moves + 1)))
     outcome, _, _, moves, replans, first, _ = nav
     episode = Episode(outcome=outcome, moves=moves, replans=replans, first_plan=first, poses=rec["pose"],
@@ -199,22 +208,3 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     if not with_baseline:
         return episode
     return episode, done | (jnp.linalg.norm(env.pose(world, base)[:2] - target) <= radius)
-
-
-def random_walk(world: env.World, state: env.EnvState, target: Array, key: Array, max_moves: int = 20,
-                radius: float = 0.1) -> tuple[Array, Array]:
-    """The baseline: random actions (the exploration policy) with an oracle stop the moment
-    the true position is within `radius` of `target` (x, y) -- generous to the baseline.
-    Returns (success, true poses [M + 1, 3])."""
-    def body(carry, k):
-        s, done = carry
-        p = env.pose(world, s)
-        done = done | (jnp.linalg.norm(p[:2] - target) <= radius)
-        action = jax.random.uniform(k, (2,), minval=-1.0, maxval=1.0)
-        s = _select(done, s, env.step(world, s, action))
-        return (s, done), p
-
-    (s, done), poses = jax.lax.scan(body, (state, jnp.bool_(False)), jax.random.split(key, max_moves))
-    final = env.pose(world, s)
-    done = done | (jnp.linalg.norm(final[:2] - target) <= radius)
-    return done, jnp.concatenate([poses, final[None]], axis=0)

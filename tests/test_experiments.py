@@ -126,13 +126,6 @@ def test_exp1_guided_navigator_beats_the_random_walk():
     assert p < 0.01
 
 
-EXP4_PROTOCOL = dict(scene="exp3_symbols", policy="guide", guide_targets=("one", "two", "three", "four"),
-                     goal_by="word", tasks=("spawn>one", "spawn>two", "spawn>three", "spawn>four"),
-                     explore_moves=128, guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2,
-                     word_binding="visit", windows=1, train_centre=True, hypotheses=4, nav_moves=40,
-                     failure_penalty=10.0)
-
-
 def test_exp4_paper_protocol_beats_the_random_walk():
     """Experiment 4 (Sec. 5.6) with the options that follow the paper's text (each leg turns
     the robot around first, words bound at the boxes, failed fragments distrusted; README):
@@ -141,7 +134,7 @@ def test_exp4_paper_protocol_beats_the_random_walk():
     Measured: 32/128 against 10/128, p = 1.5e-4 (the old protocol: 1/128)."""
     from scipy.stats import fisher_exact
 
-    config = experiment.Config(**EXP4_PROTOCOL)
+    config = experiment.Config(**experiment.EXP4_PROTOCOL)
     world, fn = experiment.compile_run(config)
     out = fn(jax.random.split(jax.random.key(1), 32))
     m = _check_outcomes_and_ground_truth(world, config, out)

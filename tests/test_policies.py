@@ -90,3 +90,63 @@ def test_guide_turns_the_robot_once_around_before_leaving_the_centre():
     assert (turn > -1e-3).all()  # one direction only
     assert np.all(np.abs(actions[:12]) == np.float32(0.2))  # spinning at guide_spin first
     assert np.linalg.norm(poses[-1, :2] - np.asarray(world.places["one"][:2])) < 0.05
+
+
+def _wander_rule_holds(before, actions, after, steer):
+    """Every wander move is a full-speed forward arc (one wheel at 1, the other at least
+    1 - steer) unless the previous move was blocked in the simulator, then a spin (L = -R)."""
+    moved = np.linalg.norm(after[:, :2] - before[:, :2], axis=-1)
+    blocked = (actions.mean(-1) > 0.5) & (moved < 0.01)
+    spin = np.concatenate([[False], blocked[:-1]])
+    arcs = actions[~spin]
+    assert np.allclose(arcs.max(-1), 1.0) and (arcs.min(-1) >= 1.0 - steer - 1e-6).all()
+    turns = actions[spin]
+    np.testing.assert_allclose(turns[:, 0], -turns[:, 1])
+    assert (np.abs(turns[:, 0]) >= 0.5).all()
+    return blocked
+
+
+def test_wander_drives_ahead_turns_away_when_blocked_and_covers_the_arena():
+    """The paper's walk "in a random direction" (Sec. 5.2, example action (1.00, 0.998)):
+    `wander_action` drives ahead on gentle arcs and turns on the spot after a move that the
+    simulator shows was blocked. Against the uniform random walk of the same length (its
+    mean forward speed is 0), it gets much farther from the start: 4 seeds x 100 moves,
+    poses only."""
+    world = env.load_world("exp1_blocks", action_seconds=0.5)
+
+    @jax.jit
+    @jax.vmap
+    def walks(key):
+        def move(carry, k):
+            s, blocked, u = carry
+            pose, upose = env.pose(world, s), env.pose(world, u)
+            action = policies.wander_action(k, blocked, 0.3)
+            s, u = env.step(world, s, action), env.step(world, u, policies.random_action(k, upose))
+            after = env.pose(world, s)
+            return (s, policies.bumped(pose, after, action), u), (pose, action, after, env.pose(world, u))
+
+        start = env.reset(world, key)
+        return jax.lax.scan(move, (start, jnp.bool_(False), start), jax.random.split(key, 100))[1]
+
+    before, actions, after, uniform = map(np.asarray, walks(jax.random.split(jax.random.key(5), 4)))
+    blocked = [_wander_rule_holds(before[i], actions[i], after[i], 0.3) for i in range(4)]
+    assert sum(b.sum() for b in blocked) > 0  # it met walls or blocks, and turned away
+    assert max(b.mean() for b in blocked) < 0.3  # ... without getting stuck there
+    reach = np.linalg.norm(after[..., :2] - before[:, :1, :2], axis=-1).max(-1)
+    reach_uniform = np.linalg.norm(uniform[..., :2] - before[:, :1, :2], axis=-1).max(-1)
+    assert reach.min() > 0.45 and reach.mean() > 2 * reach_uniform.mean(), (reach, reach_uniform)
+
+
+def test_experiment_rollout_uses_the_configured_walk():
+    """`Config(walk="wander")` explores with `wander_action` (checked on the rollout's own
+    true poses); the default stays the uniform walk."""
+    from soiam_jax import experiment
+    for walk in ("wander", "uniform"):
+        config = experiment.Config(walk=walk, explore_moves=24)
+        world = experiment.load_world(config)
+        seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
+        poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
+        if walk == "wander":
+            _wander_rule_holds(poses[:-1], actions, poses[1:], config.wander_steer)
+        else:
+            assert (actions.max(-1) < 0.999).any() and actions.mean() < 0.5

@@ -19,6 +19,26 @@ def random_action(key: Array, pose: Array) -> Array:
     return jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0)
 
 
+def wander_action(key: Array, blocked: Array, steer: float = 0.3) -> Array:
+    """The paper's walk "in a random direction" (Sec. 5.2; its example action is (1.00,
+    0.998), almost straight ahead): drive at full speed along a gentle random arc (one
+    wheel slowed by up to `steer`), and when the last move was blocked by a wall or block
+    (`bumped`) turn on the spot by a random amount (1.2-2.4 rad) in a random direction."""
+    k_steer, k_turn, k_side = jax.random.split(key, 3)
+    s = jax.random.uniform(k_steer, (), minval=-steer, maxval=steer)
+    drive = jnp.stack([jnp.minimum(1.0, 1.0 - s), jnp.minimum(1.0, 1.0 + s)])
+    speed = jax.random.uniform(k_turn, (), minval=0.5, maxval=1.0)
+    turn = spin_action(jax.random.bernoulli(k_side), 1.0) * speed
+    return jnp.where(blocked, turn, drive)
+
+
+def bumped(before: Array, after: Array, action: Array, least: float = 0.01) -> Array:
+    """Whether a forward move was blocked: it asked to drive (mean wheel command > 0.5) but
+    the robot moved less than `least` metres (a touch sensor's verdict; here the pose's)."""
+    moved = jnp.linalg.norm(after[:2] - before[:2])
+    return (jnp.mean(action) > 0.5) & (moved < least)
+
+
 def spin_action(clockwise: Array, speed: float) -> Array:
     """Turn on the spot at `speed` (a fraction of full wheel speed) in the guide's direction."""
     return speed * jnp.where(clockwise, jnp.array([1.0, -1.0]), jnp.array([-1.0, 1.0]))
