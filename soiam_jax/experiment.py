@@ -114,6 +114,7 @@ class Config:
     action_seconds: float = 0.5
     image_noise: float = 0.02  # std of additive noise on [0, 1] pixels (Sec. 5.1)
     action_noise: float = 0.0
+    image_blur: float = 0.0  # Gaussian smoothing (std, pixels) of every image; 0: the paper's raw pixels
     texture_filter: str = "nearest"  # the camera's texture lookup: one texel per ray, or "mip" (anti-aliased)
     features: str = "raw"  # input layer: raw 24x24 windows (the paper) or a learned encoder (issue 7)
     encoder_steps: int = 500  # Adam steps of the learned encoder, trained on each seed's own exploration
@@ -165,7 +166,7 @@ class Config:
         for name in ("action_seconds", "sigma", "success_radius", "guide_arrive", "guide_spin"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty"):
+        for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty", "image_blur"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.wander_steer <= 1.0:
@@ -284,7 +285,7 @@ def load_world(config: Config, scene: str | None = None) -> env.World:
     """The configured arena (or another, e.g. the next phase's) with its noise settings."""
     return env.load_world(scene or config.scene, action_seconds=config.action_seconds,
                           image_noise=config.image_noise, action_noise=config.action_noise,
-                          texture_filter=config.texture_filter)
+                          blur=config.image_blur, texture_filter=config.texture_filter)
 
 
 def navigation_world(world: env.World, config: Config) -> env.World:

@@ -110,3 +110,28 @@ def test_mip_filter_averages_textures_over_the_pixel_footprint(world):
     np.testing.assert_array_equal(smooth[plain & (geom >= 0)], sharp[plain & (geom >= 0)])
     with pytest.raises(ValueError, match="texture_filter"):
         camera.make_camera(model, texture_filter="linear")
+
+
+@pytest.mark.parametrize("sigma", [1.0, 1.5, 2.0])
+def test_blur_matches_scipy_gaussian_filter(sigma):
+    """`camera.blur` against an independent reference: scipy's Gaussian filter with the
+    same truncation (3 sigma) and repeated edges."""
+    from scipy import ndimage
+
+    image = np.random.default_rng(0).uniform(size=(40, 40)).astype(np.float32)
+    expected = ndimage.gaussian_filter(image.astype(np.float64), sigma, mode="nearest", truncate=3.0)
+    np.testing.assert_allclose(np.asarray(camera.blur(image, sigma)), expected, atol=1e-5)
+
+
+def test_world_blur_smooths_every_observation():
+    """`World.blur` (Config.image_blur) applies to the camera image itself, so learning,
+    localization and navigation all see the same smoothed views."""
+    import dataclasses
+    from soiam_jax.world import env
+
+    world = env.load_world("exp1_blocks", image_noise=0.02)
+    state = env.reset(world, jax.random.key(0))
+    sharp = env.observe(world, state, jax.random.key(1))
+    smooth = env.observe(dataclasses.replace(world, blur=2.0), state, jax.random.key(1))
+    np.testing.assert_allclose(np.asarray(smooth), np.asarray(camera.blur(sharp, 2.0)), atol=1e-6)
+    assert np.abs(np.diff(np.asarray(smooth), axis=1)).mean() < 0.5 * np.abs(np.diff(np.asarray(sharp), axis=1)).mean()

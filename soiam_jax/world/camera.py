@@ -197,3 +197,15 @@ def render(spec: CameraSpec, mx: mjx.Model, data: mjx.Data, key: Array | None = 
         image = image + noise * jax.random.normal(key, image.shape)
     return jnp.clip(image, 0.0, 1.0)
 
+
+def blur(image: Array, sigma: float) -> Array:
+    """Gaussian smoothing of an image [H, W] with std `sigma` pixels (static), edges
+    repeated: a low-pass input layer, so that a view changes gradually with the robot's
+    yaw (raw texels decorrelate within ~1.5 px, i.e. 0.03 rad at 45 degrees over 40 px)."""
+    radius = max(1, int(np.ceil(3 * sigma)))
+    x = np.arange(-radius, radius + 1, dtype=np.float32)
+    g = np.exp(-x ** 2 / (2 * sigma ** 2))
+    g = jnp.asarray(g / g.sum(), image.dtype)
+    padded = jnp.pad(image, radius, mode="edge")
+    rows = jax.vmap(lambda r: jnp.convolve(r, g, mode="valid"))(padded)
+    return jax.vmap(lambda c: jnp.convolve(c, g, mode="valid"), in_axes=1, out_axes=1)(rows)

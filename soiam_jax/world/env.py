@@ -40,6 +40,7 @@ class World:
     action_noise: float = 0.0
     image_noise: float = 0.0
     brightness: float = 0.0  # gray-level offset added to every image (a lighting change), then clipped
+    blur: float = 0.0  # std (pixels) of a Gaussian smoothing of every image; 0: the paper's raw pixels
 
     @property
     def substeps(self) -> int:
@@ -124,8 +125,11 @@ def step(world: World, state: EnvState, action: Array) -> EnvState:
 
 
 def observe(world: World, state: EnvState, key: Array) -> Array:
-    """The camera image [40, 40] in [0, 1] with the world's image noise and brightness offset."""
+    """The camera image [40, 40] in [0, 1] with the world's image noise, smoothing (`blur`)
+    and brightness offset."""
     image = camera.render(world.camera, world.mx, state.data, key, world.image_noise)
+    if world.blur > 0:
+        image = camera.blur(image, world.blur)
     if isinstance(world.brightness, (int, float)) and world.brightness == 0:
         return image
     return jnp.clip(image + world.brightness, 0.0, 1.0)
