@@ -19,7 +19,7 @@ from soiam_jax.memory import (
     step,
 )
 
-from soiam_jax import evaluation, plot, toydata  # noqa: E402  (light: no heavy imports)
+from soiam_jax import evaluation, plot, toydata  # noqa: E402, F401  (submodules, light: no heavy imports)
 
 __version__ = "0.1.0"
 

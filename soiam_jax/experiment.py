@@ -51,6 +51,21 @@ best of 13 sideways-shifted test windows (up to 12 px, a pixel ≈ 0.02 rad of y
 coincide) 0/32 with the shifted windows and 1/32 with `hypotheses=4`, 12-14 of 32 runs
 `lost`: one ring every 0.48 rad leaves most test headings off the map.
 
+Session 5, two more options, both off by default (CPU, key 0, 8 seeds, unless stated):
+`walk="wander"` (the paper's walk "in a random direction": full speed on random arcs,
+turning away when blocked; `policies.wander_action`) reaches the places that the uniform
+walk never came near (exp1_blocks, 200 moves: closest approach to the sites 0.03-0.11 m
+against 0.09-0.28 m, median over seeds), but navigation barely gains: with the Exp 4
+options above, 3/32 against 0/32, while the wander baseline, which uses the same walk,
+reaches 10/32 (uniform 1/32). In Exp 2 (150 moves a phase) phase 2 comes within 0.04 m of
+place two's site, yet the goal view's nearest node after phase 2 is 8.6-9.0 away, as far
+as an unrelated view (8.7): passing a place is not seeing it from the site's heading. Exp 3 (words bound by visit, the Exp 4 options, 300 moves): 0/32 with either
+walk (wander baseline 7/32, uniform 0/32); with the wander 27 of 32 runs end `lost`, the
+start view at the named site off every map place.
+`image_blur=2` (Gaussian smoothing; views then decorrelate about twice as slowly with yaw)
+on the Exp 4 protocol: 6/32 against 4/32 on key 0, but on the 32 key-1 seeds 26/128
+against 32/128 without it (random walk 10/128): no gain.
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
@@ -77,7 +92,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax import encoder as encoder_lib
-from soiam_jax import features, graph, learner, localize, memory, navigate, symbols
+from soiam_jax import features, learner, localize, memory, navigate, symbols
 from soiam_jax.world import env, policies
 
 Array = jax.Array
