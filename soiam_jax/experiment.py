@@ -59,9 +59,10 @@ against 0.09-0.28 m, median over seeds), but navigation barely gains: with the E
 options above, 3/32 against 0/32, while the wander baseline, which uses the same walk,
 reaches 10/32 (uniform 1/32). In Exp 2 (150 moves a phase) phase 2 comes within 0.04 m of
 place two's site, yet the goal view's nearest node after phase 2 is 8.6-9.0 away, as far
-as an unrelated view (8.7): passing a place is not seeing it from the site's heading. Exp 3 (words bound by visit, the Exp 4 options, 300 moves): 0/32 with either
-walk (wander baseline 7/32, uniform 0/32); with the wander 27 of 32 runs end `lost`, the
-start view at the named site off every map place.
+as an unrelated view (8.7): passing a place is not seeing it from the site's heading.
+Exp 3 (words bound by visit, the Exp 4 options, 300 moves): 0/32 with either walk (wander
+baseline 7/32, uniform 0/32); with the wander 27 of 32 runs end `lost`, the start view at
+the named site off every map place.
 `image_blur=2` (Gaussian smoothing; views then decorrelate about twice as slowly with yaw)
 on the Exp 4 protocol: 6/32 against 4/32 on key 0, but on the 32 key-1 seeds 26/128
 against 32/128 without it (random walk 10/128): no gain.
