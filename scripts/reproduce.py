@@ -1420,9 +1420,9 @@ def differences(R) -> list[str]:
                    + " from the start, in arenas 1.2 m wide whose places are 0.25-0.35 m from the centre. Places "
                    "the exploration never came near cannot be on the map, which bounds every navigation result "
                    "above (see exp2_coverage.png). Coverage is not the only limit, though: with "
-                   "`--set walk=wander` (full speed on random arcs) Exp 2's phase 2 comes within 0.04 m of place "
-                   "two's site, yet the goal view's nearest node stays as far as an unrelated view (8.6-9.0 against "
-                   "8.7; 8 seeds, experiment.py's docstring): passing a place is not seeing it from the site's "
+                   "`--set walk=wander` (full speed on random arcs) and 150 moves a phase, Exp 2's phase 2 came within "
+                   "0.04 m of place two's site, yet the goal view's nearest node stayed as far as an unrelated view "
+                   "(8.6-9.0 against 8.7; 8 seeds, measured once, experiment.py's docstring): passing a place is not seeing it from the site's "
                    "heading.")
     out.append("Timing: the paper's 16 s (map) and < 2 min (path) were measured on one run in 2012 Webots; ours "
                "include simulating the robot and rendering its camera in MJX, and are per seed of a vmapped batch.")

@@ -87,6 +87,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import types
 import typing
 
 import jax
@@ -117,6 +118,7 @@ class Config:
     policy: str = "random"  # "random" (Sec. 5.2) or "guide" (Experiment 4)
     walk: str = "uniform"  # the random walk: (L, R) uniform in [-1, 1]², or "wander": full speed ahead on
     # random arcs, turning away when blocked (policies.wander_action); also the baseline's walk
+    # (with policy="guide" it sets the baseline's walk only)
     wander_steer: float = 0.3  # the wander's largest wheel slow-down on an arc (0: straight lines)
     guide_targets: tuple = ()  # guide legs visit these places in turn; () = every place
     guide_leg_moves: int = 12  # moves per guided leg, each from the centre
@@ -183,8 +185,8 @@ class Config:
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be positive, got {getattr(self, name)}")
         for name in ("image_noise", "action_noise", "start_jitter", "failure_penalty", "image_blur"):
-            if not getattr(self, name) >= 0:
-                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+            if not 0 <= getattr(self, name) < math.inf:
+                problems.append(f"{name} must be finite and >= 0, got {getattr(self, name)}")
         if not 0.0 <= self.wander_steer <= 1.0:
             problems.append(f"wander_steer is a fraction of full wheel speed in [0, 1], got {self.wander_steer}")
         if self.guide_spin > 1.0:
@@ -290,11 +292,11 @@ class Config:
 # "Honest status"): each guided leg first turns the robot once around at the centre, words
 # are bound to the images taken at the boxes, failed fragments cost more when replanning.
 # Used by scripts/reproduce.py and pinned by tests/test_experiments.py.
-EXP4_PROTOCOL = dict(scene="exp3_symbols", policy="guide", guide_targets=("one", "two", "three", "four"),
-                     goal_by="word", tasks=("spawn>one", "spawn>two", "spawn>three", "spawn>four"),
-                     explore_moves=128, guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2,
-                     word_binding="visit", windows=1, train_centre=True, hypotheses=4, nav_moves=40,
-                     failure_penalty=10.0)
+EXP4_PROTOCOL = types.MappingProxyType(dict(
+    scene="exp3_symbols", policy="guide", guide_targets=("one", "two", "three", "four"), goal_by="word",
+    tasks=("spawn>one", "spawn>two", "spawn>three", "spawn>four"), explore_moves=128, guide_leg_moves=32,
+    guide_turn_around=True, guide_spin=0.2, word_binding="visit", windows=1, train_centre=True, hypotheses=4,
+    nav_moves=40, failure_penalty=10.0))
 
 
 def load_world(config: Config, scene: str | None = None) -> env.World:
@@ -363,6 +365,8 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         words = config.guide_plan(world)
         targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
 
+    wanders = config.policy == "random" and config.walk == "wander"
+
     def leg(_, inputs):
         k, index = inputs
         k_reset, k_obs, k_moves = jax.random.split(k, 3)
@@ -374,7 +378,7 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
             s, turned, blocked = carry
             k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
-            if config.policy == "random" and config.walk == "wander":
+            if wanders:
                 action = policies.wander_action(k_act, blocked, config.wander_steer)
             elif config.policy == "random":
                 action = policies.random_action(k_act, pose)
@@ -385,7 +389,9 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
                 action = jnp.where(circling, policies.spin_action(clockwise, config.guide_spin), action)
             s = env.step(world, s, action)
             after = env.pose(world, s)
-            carry = (s, turned + policies.turned(pose, after, clockwise), policies.bumped(pose, after, action))
+            if wanders:
+                blocked = policies.bumped(pose, after, action, world.action_seconds)
+            carry = (s, turned + policies.turned(pose, after, clockwise), blocked)
             return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))

@@ -162,6 +162,8 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     learned input layer the memory was trained with (`soiam_jax.encoder`), None for raw
     pixel windows. `failure_penalty` > 0 adds that cost to the fragments the robot saw
     fail (the last `FAILED_EDGES`) when it replans; 0 is the paper's replanning."""
+    if walk not in ("uniform", "wander"):
+        raise ValueError(f"walk must be 'uniform' or 'wander', got {walk!r}")
     goal = jnp.asarray(goal, jnp.int32)
     plan0 = _empty_plan(places.capacity, the_map.action.shape[-1])
     labels = memory.clusters(places) if labels is None else labels
@@ -192,7 +194,8 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
             moved = jax.vmap(env.step, in_axes=(None, 0, 0))(world, both, jnp.stack([action, base_action]))
             s = _select(go, jax.tree.map(lambda a: a[0], moved), s)
             base = _select(stop, base, jax.tree.map(lambda a: a[1], moved))
-            blocked = policies.bumped(base_pose, env.pose(world, base), base_action)
+            if walk == "wander":
+                blocked = policies.bumped(base_pose, env.pose(world, base), base_action, world.action_seconds)
         else:
             s = _select(go, env.step(world, s, action), s)
         return (s, nav, base, done, blocked), dict(record, pose=pose)

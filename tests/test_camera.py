@@ -112,7 +112,7 @@ def test_mip_filter_averages_textures_over_the_pixel_footprint(world):
         camera.make_camera(model, texture_filter="linear")
 
 
-@pytest.mark.parametrize("sigma", [1.0, 1.5, 2.0])
+@pytest.mark.parametrize("sigma", [1.0, 1.1, 1.5, 2.0])
 def test_blur_matches_scipy_gaussian_filter(sigma):
     """`camera.blur` against an independent reference: scipy's Gaussian filter with the
     same truncation (3 sigma) and repeated edges."""

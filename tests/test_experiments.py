@@ -142,3 +142,17 @@ def test_exp4_paper_protocol_beats_the_random_walk():
     _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
     print(f"exp4 protocol, 32 seeds: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
     assert p < 0.01
+
+
+def test_wander_walk_is_also_the_baseline_walk():
+    """`Config(walk="wander")` explores with the wander and gives the random-walk baseline
+    of `evaluate` the same walk: at full speed on arcs, with 40 moves and the oracle stop, it
+    reaches the blocks' places 0.3 m from the centre in about a third of the runs (measured
+    10/32 with 200-move explorations), while the uniform walk's baseline reached 1/32 in the
+    same setting. 8 seeds x 4 places; a broken pass-through would give the uniform walk."""
+    config = experiment.Config(walk="wander", explore_moves=8, nav_moves=40, queries_per_place=1)
+    world, fn = experiment.compile_run(config)
+    out = fn(sweep.seed_keys(0, np.arange(8)))
+    m = _check_outcomes_and_ground_truth(world, config, out)
+    print("wander baseline, 8 seeds x 4 places:", int(m["baseline_success"].sum()), "of", m["baseline_success"].size)
+    assert m["baseline_success"].sum() >= 4

@@ -11,6 +11,7 @@ vmappable over worlds and poses; the lookup tables are built once from the C mod
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -202,10 +203,11 @@ def blur(image: Array, sigma: float) -> Array:
     """Gaussian smoothing of an image [H, W] with std `sigma` pixels (static), edges
     repeated: a low-pass input layer, so that a view changes gradually with the robot's
     yaw (raw texels decorrelate within ~1.5 px, i.e. 0.03 rad at 45 degrees over 40 px)."""
-    radius = max(1, int(np.ceil(3 * sigma)))
+    radius = max(1, int(3 * sigma + 0.5))  # scipy.ndimage's truncation at 3 sigma
     x = np.arange(-radius, radius + 1, dtype=np.float32)
     g = np.exp(-x ** 2 / (2 * sigma ** 2))
     g = jnp.asarray(g / g.sum(), image.dtype)
     padded = jnp.pad(image, radius, mode="edge")
-    rows = jax.vmap(lambda r: jnp.convolve(r, g, mode="valid"))(padded)
-    return jax.vmap(lambda c: jnp.convolve(c, g, mode="valid"), in_axes=1, out_axes=1)(rows)
+    conv = functools.partial(jnp.convolve, mode="valid", precision=jax.lax.Precision.HIGHEST)  # no TF32 on GPUs
+    rows = jax.vmap(lambda r: conv(r, g))(padded)
+    return jax.vmap(lambda c: conv(c, g), in_axes=1, out_axes=1)(rows)

@@ -14,16 +14,18 @@ Array = jax.Array
 
 
 def random_action(key: Array, pose: Array) -> Array:
-    """The paper's random walk: (L, R) uniform in the continuous square [-1, 1]²."""
+    """The default random walk: (L, R) uniform in the continuous square [-1, 1]² (Sec. 5.1's
+    action space; its mean forward speed is 0, so it diffuses slowly)."""
     del pose
     return jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0)
 
 
 def wander_action(key: Array, blocked: Array, steer: float = 0.3) -> Array:
-    """The paper's walk "in a random direction" (Sec. 5.2; its example action is (1.00,
-    0.998), almost straight ahead): drive at full speed along a gentle random arc (one
-    wheel slowed by up to `steer`), and when the last move was blocked by a wall or block
-    (`bumped`) turn on the spot by a random amount (1.2-2.4 rad) in a random direction."""
+    """Another reading of the paper's walk "in a random direction" (Sec. 5.2; its example
+    action is (1.00, 0.998), almost straight ahead): drive at full speed along a gentle
+    random arc (one wheel slowed by up to `steer`), and when the last move was blocked by a
+    wall or block (`bumped`) turn on the spot at 0.5-1 of full wheel speed (1.2-2.4 rad
+    with 0.5 s moves) in a random direction."""
     k_steer, k_turn, k_side = jax.random.split(key, 3)
     s = jax.random.uniform(k_steer, (), minval=-steer, maxval=steer)
     drive = jnp.stack([jnp.minimum(1.0, 1.0 - s), jnp.minimum(1.0, 1.0 + s)])
@@ -32,11 +34,12 @@ def wander_action(key: Array, blocked: Array, steer: float = 0.3) -> Array:
     return jnp.where(blocked, turn, drive)
 
 
-def bumped(before: Array, after: Array, action: Array, least: float = 0.01) -> Array:
-    """Whether a forward move was blocked: it asked to drive (mean wheel command > 0.5) but
-    the robot moved less than `least` metres (a touch sensor's verdict; here the pose's)."""
+def bumped(before: Array, after: Array, action: Array, seconds: float = 0.5) -> Array:
+    """Whether a forward move of `seconds` was blocked: it asked to drive (mean wheel
+    command > 0.5) but the robot moved less than 0.02 m/s x seconds, under a sixth of full
+    speed (0.13 m/s): a touch sensor's verdict, here read from the pose."""
     moved = jnp.linalg.norm(after[:2] - before[:2])
-    return (jnp.mean(action) > 0.5) & (moved < least)
+    return (jnp.mean(action) > 0.5) & (moved < 0.02 * seconds)
 
 
 def spin_action(clockwise: Array, speed: float) -> Array:
