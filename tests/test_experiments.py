@@ -107,6 +107,19 @@ def test_exp3_commands_parse_and_words_name_map_places():
     print("exp3 tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
 
 
+def _fisher_against_baseline(config, keys, label):
+    """Run `config` on `keys`; the one-sided Fisher exact p that its true successes beat
+    the random-walk baseline of the same runs."""
+    from scipy.stats import fisher_exact
+
+    world, fn = experiment.compile_run(config)
+    m = _check_outcomes_and_ground_truth(world, config, fn(keys))
+    ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
+    _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
+    print(f"{label}: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
+    return p
+
+
 def test_exp1_guided_navigator_beats_the_random_walk():
     """Issue 5's 'success on Exp. 1 well above a random-walk baseline measured in the same
     test', in the best-scoring protocol (guided training of 96 moves, goals by image):
@@ -114,15 +127,8 @@ def test_exp1_guided_navigator_beats_the_random_walk():
     against the baseline run by `evaluate` on the same tasks. 64 seeds, because at the
     measured rates (7.6 % against 0.4 %, 128 seeds on one H200, results/features.json)
     32 seeds leave too few successes for the test to be robust to float rounding."""
-    from scipy.stats import fisher_exact
-
     config = experiment.Config(policy="guide", explore_moves=96)
-    world, fn = experiment.compile_run(config)
-    out = fn(sweep.seed_keys(0, np.arange(64)))  # the first 64 seeds of compare_features.py
-    m = _check_outcomes_and_ground_truth(world, config, out)
-    ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
-    _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
-    print(f"exp1 guided, 64 seeds: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
+    p = _fisher_against_baseline(config, sweep.seed_keys(0, np.arange(64)), "exp1 guided, 64 seeds")  # compare_features' first 64
     assert p < 0.01
 
 
@@ -132,15 +138,8 @@ def test_exp4_paper_protocol_beats_the_random_walk():
     start at the centre facing a random way, goal by room name, 32 seeds x 4 rooms, true
     successes against the random walk of the same runs, one-sided Fisher exact test.
     Measured: 32/128 against 10/128, p = 1.5e-4 (the old protocol: 1/128)."""
-    from scipy.stats import fisher_exact
-
     config = experiment.Config(**experiment.EXP4_PROTOCOL)
-    world, fn = experiment.compile_run(config)
-    out = fn(jax.random.split(jax.random.key(1), 32))
-    m = _check_outcomes_and_ground_truth(world, config, out)
-    ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
-    _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
-    print(f"exp4 protocol, 32 seeds: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
+    p = _fisher_against_baseline(config, jax.random.split(jax.random.key(1), 32), "exp4 protocol, 32 seeds")
     assert p < 0.01
 
 
@@ -148,8 +147,8 @@ def test_wander_walk_is_also_the_baseline_walk():
     """`Config(walk="wander")` explores with the wander and gives the random-walk baseline
     of `evaluate` the same walk: at full speed on arcs, with 40 moves and the oracle stop, it
     reaches the blocks' places 0.3 m from the centre in about a third of the runs (measured
-    10/32 with 200-move explorations), while the uniform walk's baseline reached 1/32 in the
-    same setting. 8 seeds x 4 places; a broken pass-through would give the uniform walk."""
+    10/32 here, and 10/32 after 200-move explorations with the Exp 4 options, where the
+    uniform walk's baseline reached 1/32). 8 seeds x 4 places; a broken pass-through would give the uniform walk."""
     config = experiment.Config(walk="wander", explore_moves=8, nav_moves=40, queries_per_place=1)
     world, fn = experiment.compile_run(config)
     out = fn(sweep.seed_keys(0, np.arange(8)))

@@ -14,7 +14,7 @@ Array = jax.Array
 
 
 def random_action(key: Array, pose: Array) -> Array:
-    """The default random walk: (L, R) uniform in the continuous square [-1, 1]² (Sec. 5.1's
+    """The default random walk: (L, R) uniform in the continuous square [-1, 1]² (the paper's
     action space; its mean forward speed is 0, so it diffuses slowly)."""
     del pose
     return jax.random.uniform(key, (2,), minval=-1.0, maxval=1.0)
