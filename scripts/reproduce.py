@@ -89,7 +89,7 @@ def parse(argv):
     p.add_argument("--only", default=",".join(EXPERIMENTS), help="comma-separated subset of exp1,exp2,exp3,exp4")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="an experiment.Config field for every experiment (after this script's own settings)")
+                   help="an experiment.Config field for every experiment; it wins over this script's own settings")
     p.add_argument("--no-robustness", action="store_true", help="skip the extra noise runs of Exp 1")
     p.add_argument("--no-gif", action="store_true", help="skip the GIFs")
     p.add_argument("--threads", type=int, default=2, help="compile threads (default 2)")
@@ -725,6 +725,57 @@ def write_gif(out, name, world, result, metrics, tasks, preferred, goal_of, capt
 # --------------------------------------------------------------------------------------------
 
 
+def build_configs(only, sizes: dict, quick: bool, overrides=()) -> tuple[dict, dict]:
+    """(configs, worlds) of the experiments in `only`, with this script's settings (`SIZES`)
+    and then the user's `--set key=value` overrides, which win, `explore_moves` included
+    (for Exp 4 the script's own value keeps its number of legs when only `guide_leg_moves`
+    changes). Raises ValueError (or KeyError) on a bad override or task."""
+    from soiam_jax import experiment, symbols
+
+    base = experiment.Config()
+    overrides = tuple(overrides)
+
+    def make(**fields):
+        return dataclasses.replace(base, **fields).with_overrides(overrides)
+
+    worlds, configs = {}, {}
+    if "exp1" in only:
+        w = experiment.load_world(base, "exp1_blocks")
+        tasks = tuple(f"train:0>train:{k}" for k in PAPER_GOAL_IMAGES)
+        if not quick:  # beyond the paper's Fig. 12: spawn -> each block, goal by image
+            tasks += tuple(f"spawn>{p}" for p in w.places)
+        configs["exp1"] = make(scene="exp1_blocks", policy="random", explore_moves=sizes["exp1"], tasks=tasks)
+        if not quick:  # the paper's 40 images x 20 windows = 800 sub-images (one more program)
+            configs["exp1_40"] = dataclasses.replace(configs["exp1"], explore_moves=39)
+        worlds["exp1"] = experiment.load_world(configs["exp1"])
+        configs["exp1"].tasks_for(worlds["exp1"])
+    if "exp2" in only:
+        configs["exp2"] = make(scene="exp2_phase1", policy="random", explore_moves=sizes["exp2"],
+                               tasks=("one>two", "two>one"))
+        for phase in ("exp2_phase1", "exp2_phase2", "exp2_open"):
+            worlds[phase] = experiment.load_world(configs["exp2"], phase)
+        configs["exp2"].tasks_for(worlds["exp2_open"])
+    if "exp3" in only:
+        w3 = experiment.load_world(base, "exp3_symbols")
+        parsed = [symbols.parse_command(c, tuple(w3.places)) for c in COMMANDS]
+        configs["exp3"] = make(scene="exp3_symbols", policy="random", goal_by="word",
+                               explore_moves=sizes["exp3"], tasks=tuple(f"{s}>{g}" for s, g in parsed))
+        worlds["exp3"] = experiment.load_world(configs["exp3"])
+        configs["exp3"].tasks_for(worlds["exp3"])
+    if "exp4" in only:
+        c4 = make(**experiment.EXP4_PROTOCOL)  # the paper's Sec. 5.6 read closely (experiment.py)
+        if not any(item.partition("=")[0].strip() == "explore_moves" for item in overrides):
+            c4 = dataclasses.replace(c4, explore_moves=sizes["exp4_legs"] * c4.guide_leg_moves)
+        configs["exp4"] = c4
+        worlds["exp4"] = experiment.load_world(c4)
+        c4.tasks_for(worlds["exp4"])
+        c4.guide_plan(worlds["exp4"])
+    if any(c.features != "raw" for c in configs.values()):
+        raise ValueError("reproduce.py runs the paper's raw-pixel input layer; for learned features "
+                         "use scripts/compare_features.py")
+    return configs, worlds
+
+
 def main(argv=None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     mode = "quick" if args.quick else "full"
@@ -774,48 +825,11 @@ def main(argv=None) -> int:
     jax.config.update("jax_compilation_cache_dir", os.environ.get(
         "SOIAM_JAX_CACHE", str(pathlib.Path.home() / ".cache" / "soiam_jax" / "xla")))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-    from soiam_jax import experiment, sweep, symbols
+    from soiam_jax import experiment, sweep
 
     # ---- configs (errors before anything is compiled) ------------------------------------
-    base = experiment.Config()
     try:
-        def make(**fields):
-            return dataclasses.replace(base, **fields).with_overrides(args.set)
-
-        worlds, configs = {}, {}
-        if "exp1" in only:
-            w = experiment.load_world(base, "exp1_blocks")
-            tasks = tuple(f"train:0>train:{k}" for k in PAPER_GOAL_IMAGES)
-            if not args.quick:  # beyond the paper's Fig. 12: spawn -> each block, goal by image
-                tasks += tuple(f"spawn>{p}" for p in w.places)
-            configs["exp1"] = make(scene="exp1_blocks", policy="random", explore_moves=sizes["exp1"], tasks=tasks)
-            if not args.quick:  # the paper's 40 images x 20 windows = 800 sub-images (one more program)
-                configs["exp1_40"] = dataclasses.replace(configs["exp1"], explore_moves=39)
-            worlds["exp1"] = experiment.load_world(configs["exp1"])
-            configs["exp1"].tasks_for(worlds["exp1"])
-        if "exp2" in only:
-            configs["exp2"] = make(scene="exp2_phase1", policy="random", explore_moves=sizes["exp2"],
-                                   tasks=("one>two", "two>one"))
-            for phase in ("exp2_phase1", "exp2_phase2", "exp2_open"):
-                worlds[phase] = experiment.load_world(configs["exp2"], phase)
-            configs["exp2"].tasks_for(worlds["exp2_open"])
-        if "exp3" in only:
-            w3 = experiment.load_world(base, "exp3_symbols")
-            parsed = [symbols.parse_command(c, tuple(w3.places)) for c in COMMANDS]
-            configs["exp3"] = make(scene="exp3_symbols", policy="random", goal_by="word",
-                                   explore_moves=sizes["exp3"], tasks=tuple(f"{s}>{g}" for s, g in parsed))
-            worlds["exp3"] = experiment.load_world(configs["exp3"])
-            configs["exp3"].tasks_for(worlds["exp3"])
-        if "exp4" in only:
-            legs = sizes["exp4_legs"]
-            c4 = make(**experiment.EXP4_PROTOCOL)  # the paper's Sec. 5.6 read closely (experiment.py)
-            configs["exp4"] = dataclasses.replace(c4, explore_moves=legs * c4.guide_leg_moves)
-            worlds["exp4"] = experiment.load_world(configs["exp4"])
-            configs["exp4"].tasks_for(worlds["exp4"])
-            configs["exp4"].guide_plan(worlds["exp4"])
-        if any(c.features != "raw" for c in configs.values()):
-            raise ValueError("reproduce.py runs the paper's raw-pixel input layer; for learned features "
-                             "use scripts/compare_features.py")
+        configs, worlds = build_configs(only, sizes, args.quick, args.set)
     except (ValueError, KeyError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
