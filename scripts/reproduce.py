@@ -1279,7 +1279,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
 
     if R["gifs"]:
         add("## Episodes (GIFs)\n")
-        add("Left: the arena from above (walls, blocks, place sites), the true path so far, the goal site with the "
+        add("Left: the arena from above (walls, blocks, place sites), the true path so far (red dashes: the random-walk baseline from the same start, in step), the goal site with the "
             "success radius; right: the camera image, the place the robot believes it is at, the place its plan "
             "expected, the next action, and the first plan.\n")
         L.extend(R["gifs"])

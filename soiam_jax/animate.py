@@ -6,7 +6,8 @@
 `episode` is one (unbatched) `navigate.Episode`; slice a batched one first, e.g.
 `jax.tree.map(lambda a: a[seed, task], out["episodes"])`. Each frame shows, on the left,
 the arena seen from above (the MjModel's box geoms of the world body: walls, dividers,
-blocks), the named places, the goal site and the true trajectory so far; on the right, the
+blocks), the named places, the goal site and the true trajectory so far (with the random-walk
+baseline's, dashed, when one ran); on the right, the
 robot's camera image at that step with the place it believes it is at, the place the plan
 expected there and the action it then executed. matplotlib and pillow are imported only
 when drawing, so `import soiam_jax` stays light.
@@ -124,6 +125,8 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
         raise ValueError(f"episode.poses has shape {poses.shape}: pass one episode [M+1, 3]; slice a batched one "
                          "first, e.g. jax.tree.map(lambda a: a[seed, task], episodes)")
     images = np.asarray(episode.images, dtype=float)
+    baseline = np.asarray(getattr(episode, "baseline_poses", np.full_like(poses, np.nan)), dtype=float)
+    has_baseline = bool(np.isfinite(baseline).all())
     believed = np.asarray(episode.believed).reshape(-1)
     expected = np.asarray(episode.expected).reshape(-1)
     actions = np.asarray(episode.actions, dtype=float)
@@ -148,6 +151,8 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
         if goal_xy is not None:
             ax.add_patch(Circle(goal_xy, radius or 0.1, fc=(1.0, 0.85, 0.0, 0.35), ec="orange", lw=0.8, zorder=2))
             ax.plot([goal_xy[0]], [goal_xy[1]], "*", c="orange", ms=8, mec="k", mew=0.4, zorder=4)
+        if has_baseline:  # the random walk from the same start, moving in step with the robot
+            ax.plot(baseline[:t + 1, 0], baseline[:t + 1, 1], "--", c="tab:red", lw=0.9, zorder=3)
         ax.plot(poses[:t + 1, 0], poses[:t + 1, 1], "-", c="tab:blue", lw=1.0, zorder=3)
         ax.plot([poses[0, 0]], [poses[0, 1]], "o", c="tab:green", ms=4, zorder=4)
         x, y, yaw = poses[t]
@@ -170,7 +175,10 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
                   transform=info.transAxes)
         side = fig.add_axes([0.78, 0.40, 0.21, 0.48])
         side.axis("off")
-        side.text(0.0, 0.5, "green dot: start\nstar: goal site\n(circle: success\nradius)\nblue: true path",
+        legend = "green dot: start\nstar: goal site\n(circle: success\nradius)\nblue: true path"
+        if has_baseline:
+            legend += "\nred dashes: random\nwalk baseline"
+        side.text(0.0, 0.5, legend,
                   fontsize=5.5, va="center", ha="left", transform=side.transAxes)
         fig.canvas.draw()
         rgba = np.asarray(fig.canvas.buffer_rgba())

@@ -67,6 +67,16 @@ the named site off every map place.
 on the Exp 4 protocol: 6/32 against 4/32 on key 0, but on the 32 key-1 seeds 26/128
 against 32/128 without it (random walk 10/128): no gain.
 
+Session 6, the arena's textures (scene copies, not a Config option; Exp 4 protocol, CPU, key 0,
+8 seeds x 4 rooms, measured once; the random walk 3/32 in each): plain grey walls instead of
+the brick photo gave 4/32, every photo blurred (Gaussian, 8 texels) 6/32, against 4/32 with
+the committed scenes. Views at 24 random poses within 0.25 m of the centre (noise-free,
+medians): turned by 0.1 rad, the centre windows lie at 0.93 of the unrelated-view distance
+(0.74 plain walls, 0.75 blurred) but the best of all 289 windows of the turned view at 0.37
+(0.27, 0.18), so the paper's random training windows could in principle absorb that much
+yaw. Giving them room did not help: 20 windows an image with 2048 memory slots (1730 nodes)
+3/32, 17 runs `no_path`.
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can

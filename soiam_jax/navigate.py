@@ -57,6 +57,7 @@ class Episode:
     believed: Array  # [M + 1] int32 localized cluster (-1 off the map)
     expected: Array  # [M + 1] int32 the cluster the plan expected there (-1 none)
     actions: Array  # [M + 1, 2] the action executed after each image (0 when none)
+    baseline_poses: Array  # [M + 1, 3] the random-walk baseline's true pose before each move (NaN: none ran)
 
 
 def _select(pred, new, old):
@@ -198,7 +199,8 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
                 blocked = policies.bumped(base_pose, env.pose(world, base), base_action, world.action_seconds)
         else:
             s = _select(go, env.step(world, s, action), s)
-        return (s, nav, base, done, blocked), dict(record, pose=pose)
+            base_pose = jnp.full(3, jnp.nan)
+        return (s, nav, base, done, blocked), dict(record, pose=pose, baseline_pose=base_pose)
 
     no_failures = jnp.full((FAILED_EDGES, 2), places.capacity, jnp.int32)
     nav0 = (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0, no_failures)
@@ -207,7 +209,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     outcome, _, _, moves, replans, first, _ = nav
     episode = Episode(outcome=outcome, moves=moves, replans=replans, first_plan=first, poses=rec["pose"],
                       images=rec["image"], believed=rec["believed"], expected=rec["expected"],
-                      actions=rec["action"])
+                      actions=rec["action"], baseline_poses=rec["baseline_pose"])
     if not with_baseline:
         return episode
     return episode, done | (jnp.linalg.norm(env.pose(world, base)[:2] - target) <= radius)

@@ -35,6 +35,11 @@ def _check_outcomes_and_ground_truth(world, config, out):
         goal = np.asarray(world.places[words[index]][:2])
         final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
         np.testing.assert_array_equal(m["success"][:, t], final <= config.success_radius)
+        if config.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
+            walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
+            np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.success_radius)
+    if config.baseline:  # both robots start from the same state
+        np.testing.assert_array_equal(np.asarray(out["episodes"].baseline_poses)[..., 0, :], poses[..., 0, :])
     moved = np.linalg.norm(np.diff(poses[..., :2], axis=-2), axis=-1).sum(-1)
     np.testing.assert_allclose(m["path_length"], moved, rtol=1e-5, atol=1e-6)
     assert (m["spl"] <= 1 + 1e-6).all() and (m["spl"][~m["success"]] == 0).all()
