@@ -75,7 +75,11 @@ medians): turned by 0.1 rad, the centre windows lie at 0.93 of the unrelated-vie
 (0.74 plain walls, 0.75 blurred) but the best of all 289 windows of the turned view at 0.37
 (0.27, 0.18), so the paper's random training windows could in principle absorb that much
 yaw. Giving them room did not help: 20 windows an image with 2048 memory slots (1730 nodes)
-3/32, 17 runs `no_path`.
+3/32, 17 runs `no_path`. Finer turns at the centre, so that every leg's ring holds a view
+within half a turn step of any test heading (`guide_spin=0.1`, legs of 40, 160 moves,
+`nav_moves=60`; and 0.05, legs of 64, 256 moves, 80), were worse: 1/32 and 0/32 against the
+random walk's 4/32 with the same move budgets, 10 and 12 runs believing they had arrived
+elsewhere.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
