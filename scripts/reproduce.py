@@ -729,7 +729,8 @@ def build_configs(only, sizes: dict, quick: bool, overrides=()) -> tuple[dict, d
     """(configs, worlds) of the experiments in `only`, with this script's settings (`SIZES`)
     and then the user's `--set key=value` overrides, which win, `explore_moves` included
     (for Exp 4 the script's own value keeps its number of legs when only `guide_leg_moves`
-    changes). Raises ValueError (or KeyError) on a bad override or task."""
+    changes), except the 40-image Exp 1 run, which is always 39 moves. Raises ValueError (or
+    KeyError) on a bad override or task."""
     from soiam_jax import experiment, symbols
 
     base = experiment.Config()
@@ -1279,7 +1280,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
 
     if R["gifs"]:
         add("## Episodes (GIFs)\n")
-        add("Left: the arena from above (walls, blocks, place sites), the true path so far (red dashes: the random-walk baseline from the same start, in step), the goal site with the "
+        add("Left: the arena from above (walls, blocks, place sites), the true path so far (red dashes: the random-walk baseline from the same start, in step, up to the robot's last move), the goal site with the "
             "success radius; right: the camera image, the place the robot believes it is at, the place its plan "
             "expected, the next action, and the first plan.\n")
         L.extend(R["gifs"])

@@ -7,7 +7,7 @@
 `jax.tree.map(lambda a: a[seed, task], out["episodes"])`. Each frame shows, on the left,
 the arena seen from above (the MjModel's box geoms of the world body: walls, dividers,
 blocks), the named places, the goal site and the true trajectory so far (with the random-walk
-baseline's, dashed, when one ran); on the right, the
+baseline's, dashed, when one ran, up to the robot's last move); on the right, the
 robot's camera image at that step with the place it believes it is at, the place the plan
 expected there and the action it then executed. matplotlib and pillow are imported only
 when drawing, so `import soiam_jax` stays light.
@@ -177,7 +177,7 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
         side.axis("off")
         legend = "green dot: start\nstar: goal site\n(circle: success\nradius)\nblue: true path"
         if has_baseline:
-            legend += "\nred dashes: random\nwalk baseline"
+            legend += "\nred dashes: random\nwalk baseline (to\nthe robot's last\nmove)"
         side.text(0.0, 0.5, legend,
                   fontsize=5.5, va="center", ha="left", transform=side.transAxes)
         fig.canvas.draw()
