@@ -80,11 +80,12 @@ within half a turn step of any test heading (`guide_spin=0.1`, legs of 40, 160 m
 `nav_moves=60`; and 0.05, legs of 64, 256 moves, 80), were worse: 1/32 and 0/32 against the
 random walk's 4/32 with the same move budgets, 10 and 12 runs believing they had arrived
 elsewhere. The failing runs turn on the spot (14 rad in 40 moves, 0.09 m net) with 39 % of
-their believed nodes on the goal's leg: every learned turn is the same 0.48 rad, so turning
-by them never changes the robot's heading offset to a leg's ring, and it cannot line up with
-the view where that leg left for its box. Turn-around speeds drawn from 0.2 × (1 ± 0.5)
-(tried and reverted) gave 8/32 against 4/32 on key 0, but 28/128 on the 32 key-1 seeds
-against 32/128 without (random walk 10/128): no gain.
+their believed nodes on the goal's leg (8 seeds, key 0). A guess: every learned turn is the
+same 0.48 rad, so turning by them never changes the robot's heading offset to a leg's ring,
+and it never lines up with the view where that leg left for its box. Turn-around speeds drawn
+from 0.2 × (1 ± 0.5) (tried and reverted) gave 8/32 against 4/32 on key 0, but 28/128 on the
+32 key-1 seeds against 32/128 without (random walk 10/128): no gain, so the guess is not
+the main cause.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
