@@ -125,7 +125,7 @@ def episode_frames(world, episode, plan_nodes=None, title: str = "", goal=None, 
         raise ValueError(f"episode.poses has shape {poses.shape}: pass one episode [M+1, 3]; slice a batched one "
                          "first, e.g. jax.tree.map(lambda a: a[seed, task], episodes)")
     images = np.asarray(episode.images, dtype=float)
-    baseline = np.asarray(getattr(episode, "baseline_poses", np.full_like(poses, np.nan)), dtype=float)
+    baseline = np.asarray(episode.baseline_poses, dtype=float)  # NaN where no baseline ran
     has_baseline = bool(np.isfinite(baseline).all())
     believed = np.asarray(episode.believed).reshape(-1)
     expected = np.asarray(episode.expected).reshape(-1)

@@ -78,7 +78,7 @@ yaw. Giving them room did not help: 20 windows an image with 2048 memory slots (
 3/32, 17 runs `no_path`. Finer turns at the centre, so that every leg's ring holds a view
 within half a turn step of any test heading (`guide_spin=0.1`, legs of 40, 160 moves,
 `nav_moves=60`; and 0.05, legs of 64, 256 moves, 80), were worse: 1/32 and 0/32 against the
-random walk's 4/32 with the same move budgets, 10 and 12 runs believing they had arrived
+random walk's 4/32 with the same move budgets, 9 and 12 runs believing they had arrived
 elsewhere. The failing runs turn on the spot (14 rad in 40 moves, 0.09 m net) with 39 % of
 their believed nodes on the goal's leg (8 seeds, key 0). A guess: every learned turn is the
 same 0.48 rad, so turning by them never changes the robot's heading offset to a leg's ring,

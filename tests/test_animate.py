@@ -7,7 +7,6 @@ from soiam_jax import animate, graph, navigate
 from soiam_jax.world import env
 
 
-
 def _episode(baseline: bool, moves: int = 4) -> navigate.Episode:
     steps = np.arange(moves + 1, dtype=np.float32)
     poses = np.stack([0.05 * steps, np.zeros_like(steps), np.zeros_like(steps)], axis=1)
@@ -39,9 +38,9 @@ def test_frames_draw_the_baseline_path_only_when_one_ran(world):
     with_walk = animate.episode_frames(world, _episode(True), goal="camera")
     without = animate.episode_frames(world, _episode(False), goal="camera")
     assert len(with_walk) == len(without) == len(animate.frame_indices(4)) == 5
-    assert with_walk[-1].size == without[-1].size
-    # The dashes add red pixels; without a baseline none are drawn.
+    # The dashes add red pixels; without a baseline none are drawn, in any frame.
     assert _red_pixels(with_walk[-1]) > _red_pixels(without[-1]) + 20
+    assert len({_red_pixels(f) for f in without}) == 1
     assert _red_pixels(with_walk[0]) < _red_pixels(with_walk[-1])  # the path grows frame by frame
 
 
