@@ -381,6 +381,8 @@ def task_table(metrics, tasks):
                      "success": wilson(metrics["success"][:, j].sum(), n),
                      "path_found": wilson(metrics["path_found"][:, j].sum(), n),
                      "baseline_success": wilson(metrics["baseline_success"][:, j].sum(), n),
+                     "toward_goal": wilson(metrics["toward_goal"][:, j].sum(), n),
+                     "baseline_toward_goal": wilson(metrics["baseline_toward_goal"][:, j].sum(), n),
                      "goal_off_map": int((metrics["goal_cluster"][:, j] < 0).sum()),
                      "reached_at_start": int(((metrics["outcome"][:, j] == 1) & (metrics["moves"][:, j] == 0)).sum()),
                      "reached_at_start_true": int(((metrics["outcome"][:, j] == 1) & (metrics["moves"][:, j] == 0)
@@ -394,10 +396,28 @@ def pooled(metrics, columns=None):
     import numpy as np
 
     cols = slice(None) if columns is None else list(columns)
-    s, p, b = (np.asarray(metrics[k])[:, cols] for k in ("success", "path_found", "baseline_success"))
+    s, p, b, w, bw = (np.asarray(metrics[k])[:, cols] for k in ("success", "path_found", "baseline_success",
+                                                                "toward_goal", "baseline_toward_goal"))
     return {"success": wilson(s.sum(), s.size), "path_found": wilson(p.sum(), p.size),
-            "baseline_success": wilson(b.sum(), b.size),
+            "baseline_success": wilson(b.sum(), b.size), "toward_goal": wilson(w.sum(), w.size),
+            "baseline_toward_goal": wilson(bw.sum(), bw.size),
             "outcomes": outcome_counts(np.asarray(metrics["outcome"])[:, cols])}
+
+
+def start_recognition(metrics, tolerance: float = 0.15):
+    """Where the exploration image nearest to each start view was taken, against the true
+    start heading (`start_heading_error`): within `tolerance` rad, about a quarter turn off,
+    about a half turn off, or elsewhere (Wilson rates over seeds × tasks)."""
+    import numpy as np
+
+    e = np.asarray(metrics["start_heading_error"], float).ravel()
+    n = e.size
+    quarter = np.abs(e - np.pi / 2) < tolerance
+    half = e > np.pi - tolerance
+    right = e < tolerance
+    return {"tolerance": tolerance, "right": wilson(right.sum(), n), "quarter_turn": wilson(quarter.sum(), n),
+            "half_turn": wilson(half.sum(), n), "other": wilson((~(right | quarter | half)).sum(), n),
+            "position_error_m": mean_ci(metrics["start_position_error"])}
 
 
 def extent(trace_poses):
@@ -618,7 +638,7 @@ def fig_rates(path, groups, title, paper_line=None, ylabel="rate"):
     fig = _fig(max(6.5, 1.5 * len(groups) + 2), 3.4)
     ax = fig.add_subplot(1, 1, 1)
     width = 0.8 / len(series)
-    colours = ["tab:blue", "tab:orange", "0.6", "tab:green", "tab:red"]
+    colours = ["tab:blue", "tab:orange", "0.6", "tab:green", "tab:purple"]  # red is the paper line
     for i, name in enumerate(series):
         x = np.arange(len(groups)) + (i - (len(series) - 1) / 2) * width
         r = [g[1][name] for g in groups]
@@ -1041,18 +1061,24 @@ def main(argv=None) -> int:
                  "per_seed": rows_}
         if name == "exp3":
             entry["commands"] = [{"command": cmd, "task": task} for cmd, task in zip(COMMANDS, c.tasks)]
+        else:
+            entry["start_recognition"] = start_recognition(m_)
         results["experiments"][name] = entry
         results["timing"][name] = {"explore_learn_s": tx, "evaluate_s": te, "seeds": seeds, "tasks": len(c.tasks),
                                    "images": c.num_images}
         if name == "exp4":
             guarded("exp4 rooms", fig_rates, out / "exp4_rooms.png",
                     [(f"room {row['task'].split('>')[1]}", {"true success": row["success"],
+                                                             "on the goal's way": row["toward_goal"],
                                                              "path found": row["path_found"],
-                                                             "random walk": row["baseline_success"]})
+                                                             "random walk": row["baseline_success"],
+                                                             "random walk, goal's way": row["baseline_toward_goal"]})
                      for row in entry["per_task"]] +
                     [("all rooms", {"true success": entry["pooled"]["success"],
+                                    "on the goal's way": entry["pooled"]["toward_goal"],
                                     "path found": entry["pooled"]["path_found"],
-                                    "random walk": entry["pooled"]["baseline_success"]})],
+                                    "random walk": entry["pooled"]["baseline_success"],
+                                    "random walk, goal's way": entry["pooled"]["baseline_toward_goal"]})],
                     "Exp 4: guided training, goal by room name (95 % Wilson)", paper_line=0.9)
         else:
             guarded("exp3 commands", fig_rates, out / "exp3_commands.png",
@@ -1109,7 +1135,10 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         f"{next(iter(configs.values())).success_radius} m of the goal (a place's site or the pose of the goal "
         "training image). *Path found* is the robot's own first plan on its map. *Random walk* is the baseline "
         "run by `evaluate` on every task: random actions with the same move budget and an oracle stop at the "
-        "goal (generous to it). Rates: 95 % Wilson intervals over seeds × tasks; counts: mean [95 % interval] "
+        "goal (generous to it). *On the goal's way* (`experiment.toward_goal`) is looser than success: the run ends "
+        "nearer the goal than any other place and at least half way there, our reading of the paper's Table 2 "
+        "(\"the times that a robot goes in the correct path\"). "
+        "Rates: 95 % Wilson intervals over seeds × tasks; counts: mean [95 % interval] "
         "over seeds. The paper reports single runs (figures) except Table 2.\n")
 
     add("Reproduce: `python scripts/reproduce.py` (full, 32 seeds) or `python scripts/reproduce.py --quick`; "
@@ -1147,6 +1176,9 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         p = E["exp4"]["pooled"]
         add(f"| 4 | spawn → room by name, guided training (all rooms) | {PAPER['exp4']} | {pct(p['success'])}; "
             f"path found {pct(p['path_found'])} | {pct(p['baseline_success'])} |")
+        add(f"| 4 | the same runs: ended on the goal's way (nearer the named box than any other place, at least "
+            f"half way; the paper counted \"the times that a robot goes in the correct path\") | {PAPER['exp4']} | "
+            f"{pct(p['toward_goal'])} | {pct(p['baseline_toward_goal'])} |")
     if "exp1" in T:
         t = T["exp1"]
         if "optimization_level=0" in R["xla_flags"]:
@@ -1242,7 +1274,16 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             f"room's name. The paper's per-room values of Table 2 are not in the text we have; Sec. 5.7 gives about "
             f"90 % overall.\n")
         add(task_markdown(e["per_task"]))
-        add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}.\n")
+        add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}. Ended on the goal's way "
+            f"(nearer the named box than any other place, at least half way; the paper's \"goes in the correct "
+            f"path\"): {pct(e['pooled']['toward_goal'])}, random walk {pct(e['pooled']['baseline_toward_goal'])}.\n")
+        r = e["start_recognition"]
+        add(f"Place recognition at the start (ground truth): the exploration image nearest to the start view was "
+            f"taken facing within {r['tolerance']} rad of the robot's true heading in {pct(r['right'])} of the runs, "
+            f"about a quarter turn off in {pct(r['quarter_turn'])}, about a half turn off in {pct(r['half_turn'])}, "
+            f"elsewhere in {pct(r['other'])} (taken {r['position_error_m']['mean']:.3f} m from the start on average). "
+            f"The blocks stand every 45° on one circle, so a view a quarter or half turn away shows the same "
+            f"layout with other textures.\n")
         add("![exp4](exp4_rooms.png)\n")
 
     if R["robustness"]:
@@ -1308,11 +1349,12 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
 
 
 def task_markdown(rows) -> str:
-    lines = ["| task | true success | path found | random walk | goal off the map | believed reached at step 0 "
-             "| moves | outcomes |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| task | true success | path found | random walk | on the goal's way (random walk) | goal off the map "
+             "| believed reached at step 0 | moves | outcomes |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| `{r['task']}` | {pct(r['success'])} | {pct(r['path_found'])} | {pct(r['baseline_success'])} | "
+                     f"{pct(r['toward_goal'])} ({pct(r['baseline_toward_goal'])}) | "
                      f"{r['goal_off_map']} | {r['reached_at_start']} | {r['moves']['mean']:.1f} | "
                      f"{outcomes_text(r['outcomes'])} |")
     return "\n".join(lines)
@@ -1382,12 +1424,22 @@ def differences(R) -> list[str]:
                    f"random walk {pct(p['baseline_success'])}; outcomes {outcomes_text(p['outcomes'])}.")
         worst = min(E["exp4"]["per_task"], key=lambda r: r["success"]["rate"])
         out.append(f"Exp 4, hardest room: `{worst['task']}` at {pct(worst['success'])}.")
+        out.append(f"Exp 4, the paper's measure: Table 2 counts \"the times that a robot goes in the correct path\", "
+                   f"not arrivals within a radius. Read as ending on the goal's way (nearer the named box than any "
+                   f"other place, at least half way there; `experiment.toward_goal`), ours is {pct(p['toward_goal'])} "
+                   f"against the random walk's {pct(p['baseline_toward_goal'])} — "
+                   f"{verdict(p['toward_goal'])}.")
         if p["success"]["rate"] < 0.5:
-            out.append("Exp 4, why below the paper: each leg's turn at the centre leaves its own ring of views, and "
-                       "raw 24x24 pixel windows decorrelate within about 0.03 rad of yaw (measured: the centre-window "
-                       "distance of two views 0.01 rad apart is 3.1-3.5, of unrelated views 8.7), so a test start "
-                       "facing a random direction localizes on some leg's ring and turns from ring to ring; most "
-                       "failures end out_of_moves at the centre (README, 'Honest status').")
+            r = E["exp4"].get("start_recognition")
+            seen = (f" Measured in this run: the exploration image nearest to the start view faces within "
+                    f"{r['tolerance']} rad of the true heading in {pct(r['right'])} of the runs, and a quarter or "
+                    f"half turn off in {pct(r['quarter_turn'])} and {pct(r['half_turn'])}.") if r else ""
+            out.append("Exp 4, why below the paper: most runs start correctly recognized, but the map's links "
+                       "between the legs' turns at the centre are often wrong. In a session-7 measurement (8 seeds) "
+                       "only half of them joined views a turn step apart or less, and 29 % joined views a quarter or "
+                       "half turn apart (from the centre such views show the same ring of blocks with other "
+                       "textures). After such a link the robot believes it faces another way and turns back and "
+                       "forth; most failures end out_of_moves at the centre (README, 'Honest status')." + seen)
     for name, rows in (("Exp 1", E.get("exp1", {}).get("per_task")), ("Exp 2 after phase 2",
                        E.get("exp2", {}).get("after_phase2", {}).get("per_task")),
                        ("Exp 3", E.get("exp3", {}).get("per_task")), ("Exp 4", E.get("exp4", {}).get("per_task"))):

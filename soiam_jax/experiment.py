@@ -87,10 +87,35 @@ from 0.2 × (1 ± 0.5) (tried and reverted) gave 8/32 against 4/32 on key 0, but
 32 key-1 seeds against 32/128 without (random walk 10/128): no gain, so the guess is not
 the main cause.
 
+Session 7, the Exp 4 protocol on the key-1 seeds (32 seeds x 4 rooms, CPU; 32/128 against the
+random walk's 10/128, the session-4 number again): the start view's nearest exploration image
+(`start_heading_error`) faces within 0.15 rad of the true heading in 72 % of the runs (16
+seeds), a quarter turn off in 23 %, a half turn off in 5 %, so most runs start correctly
+recognized and still fail. Of the map's edges between two centre views (8 seeds, key 0), 96 %
+of those within one leg join views a turn step apart or less, but of those between two legs,
+the links the planner needs to change rings, only 51 % do; 15 % join views a quarter turn
+apart and 14 % a half turn (the eight blocks stand every 45° on one circle, so such views
+show the same layout with other textures; moving the blocks, below, did not help).
+Following such a link, the robot believes it faces another way and turns back and forth.
+Tried and reverted, key 1: planning from the likeliest hypothesis first (the r-th nearest
+charged 100 r before its first fragment, as start costs of the multi-source Dijkstra)
+27/128; scene copies with a different photo on each wall 32/128, and those walls with the
+blocks at irregular bearings and radii 24/128, although there the start view is recognized
+right in 83 % (a quarter turn off in 6 %). The paper's Table 2 counts "the times that a
+robot goes in the correct path": read as ending on the goal's way (`toward_goal`), 33/128,
+barely above the 32/128 successes, because failing runs stay at the centre.
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
   never be standing at another place, and it is wider than the 0.02 m start jitter.
+- `toward_goal` (and `baseline_toward_goal`): the run ended on the goal's way, nearer the
+  goal than any other place and at most half the start's distance from it (`toward_goal`);
+  the paper's Table 2 counted "the times that a robot goes in the correct path", which we
+  read so; looser than `success`.
+- `start_heading_error` / `start_position_error`: the exploration image nearest to the
+  start view in feature space, against the true start pose (|Δyaw| in rad, distance in m):
+  place recognition where every task begins (Exp 4: the centre, facing anywhere).
 - `spl`: success × ℓ / max(p, ℓ) (Anderson et al. 2018); ℓ the straight-line distance from
   the start to the goal site (the arenas are open rooms: a lower bound of the geodesic), p
   the path driven, summed per move as chords.
@@ -606,6 +631,20 @@ def _map_quality(the_map, places, trace, unit):
     return precision.astype(jnp.float32), recall.astype(jnp.float32)
 
 
+def toward_goal(final: Array, start: Array, target: Array, sites: Array) -> Array:
+    """Whether a run ended on the goal's way (the paper's Table 2 reading, "the times that a
+    robot goes in the correct path", Sec. 5.6), from ground truth: the final position (x, y)
+    is at most half the start's distance from the goal `target`, and nearer to it than to
+    any other place's site of `sites` [P, 2] (sites within 1 mm of the goal, its own and
+    its other words', do not count as others). Looser than `success`, which asks for
+    `success_radius`. NaN positions (no baseline) give False."""
+    d_goal = jnp.linalg.norm(final - target)
+    others = jnp.linalg.norm(sites - final[None, :], axis=-1)
+    same_site = jnp.linalg.norm(sites - target[None, :], axis=-1) < 1e-3
+    nearest_other = jnp.min(jnp.where(same_site, jnp.inf, others))
+    return (d_goal <= 0.5 * jnp.linalg.norm(start - target)) & (d_goal < nearest_other)
+
+
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
     """Build the map, navigate every task in closed loop, and score it all (module doc).
     `world` is the arena navigated, seen through `navigation_world`; features go through
@@ -656,10 +695,20 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         driven = jnp.sum(jnp.linalg.norm(jnp.diff(episode.poses[:, :2], axis=0), axis=-1))
         shortest = jnp.linalg.norm(episode.poses[0, :2] - target)
         spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)
+        toward = toward_goal(final[:2], episode.poses[0, :2], target, sites[:, :2])
+        # Place recognition at the start, from ground truth: where was the exploration image
+        # nearest (in feature space) to the start view taken, against where the robot is?
+        start_feature = encoder_lib.place_features(trace.encoder, features.centre_window(episode.images[0]))
+        nearest = jnp.argmin(jnp.sum(jnp.square(trace.centre - start_feature), axis=-1))
+        heading_error = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[nearest, 2] - episode.poses[0, 2]))))
+        position_error = jnp.linalg.norm(trace.poses[nearest, :2] - episode.poses[0, :2])
+        base_toward = toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target, sites[:, :2])
         return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
                              replans=episode.replans, path_found=episode.first_plan.reachable,
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
-                             path_length=driven, baseline_success=base_success)
+                             path_length=driven, baseline_success=base_success, toward_goal=toward,
+                             baseline_toward_goal=config.baseline & base_toward,
+                             start_heading_error=heading_error, start_position_error=position_error)
 
     episodes, per_task = jax.vmap(task)(views.starts, goals, goal_masks, targets,
                                                   jax.random.split(k_tasks, len(pairs)))

@@ -14,10 +14,12 @@ is low.
 import dataclasses
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from soiam_jax import experiment, navigate, sweep, symbols
+from soiam_jax import experiment, features, navigate, sweep, symbols
+from soiam_jax.world import env
 
 TINY = dict(explore_moves=24, guide_leg_moves=12, nav_moves=6, queries_per_place=1)
 
@@ -38,8 +40,32 @@ def _check_outcomes_and_ground_truth(world, config, out):
         if config.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
             walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
             np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.success_radius)
+        # Ended on the goal's way (paper Table 2's reading), recomputed here run by run.
+        sites = {w: np.asarray(world.places[w][:2]) for w in words}
+        others = [xy for xy in sites.values() if np.linalg.norm(xy - goal) >= 1e-3]
+        ends = [("toward_goal", poses)]
+        if config.baseline:
+            ends.append(("baseline_toward_goal", np.asarray(out["episodes"].baseline_poses)))
+        for name, path in ends:
+            for seed in range(poses.shape[0]):
+                end, start = path[seed, t, -1, :2], poses[seed, t, 0, :2]
+                d = np.linalg.norm(end - goal)
+                want = d <= 0.5 * np.linalg.norm(start - goal) and all(d < np.linalg.norm(end - xy) for xy in others)
+                assert bool(m[name][seed, t]) == want, (name, seed, t, end)
+        assert (m["toward_goal"][:, t] >= m["success"][:, t]).all()  # a success is on the goal's way
     if config.baseline:  # both robots start from the same state
         np.testing.assert_array_equal(np.asarray(out["episodes"].baseline_poses)[..., 0, :], poses[..., 0, :])
+    # Place recognition at the start, recomputed from the trace and the start image (raw features).
+    assert out["trace"].encoder is None
+    centres, shot = np.asarray(out["trace"].centre), np.asarray(out["trace"].poses)
+    for seed in range(poses.shape[0]):
+        for t in range(poses.shape[1]):
+            x = np.asarray(features.centre_window(out["episodes"].images[seed, t, 0])).reshape(-1)
+            n = np.argmin(((centres[seed] - x) ** 2).sum(-1))
+            dyaw = abs(np.angle(np.exp(1j * (shot[seed, n, 2] - poses[seed, t, 0, 2]))))
+            np.testing.assert_allclose(m["start_heading_error"][seed, t], dyaw, atol=1e-4)
+            np.testing.assert_allclose(m["start_position_error"][seed, t],
+                                       np.linalg.norm(shot[seed, n, :2] - poses[seed, t, 0, :2]), atol=1e-5)
     moved = np.linalg.norm(np.diff(poses[..., :2], axis=-2), axis=-1).sum(-1)
     np.testing.assert_allclose(m["path_length"], moved, rtol=1e-5, atol=1e-6)
     assert (m["spl"] <= 1 + 1e-6).all() and (m["spl"][~m["success"]] == 0).all()
@@ -160,3 +186,20 @@ def test_wander_walk_is_also_the_baseline_walk():
     m = _check_outcomes_and_ground_truth(world, config, out)
     print("wander baseline, 8 seeds x 4 places:", int(m["baseline_success"].sum()), "of", m["baseline_success"].size)
     assert m["baseline_success"].sum() >= 4
+
+
+def test_toward_goal_on_the_symbols_arena():
+    """`toward_goal` against hand-worked points of exp3_symbols: goal "one" at (0.25, 0),
+    "camera" at 45° (0.177, 0.177), "ichi" on one's own site; the start at the centre."""
+    world = env.load_world("exp3_symbols")
+    sites = jnp.asarray([world.places[w][:2] for w in world.places], jnp.float32)
+    goal, start = jnp.asarray(world.places["one"][:2]), jnp.zeros(2)
+    cases = {(0.20, 0.00): True,    # 0.05 from the goal, nothing nearer (ichi is one's own site)
+             (0.10, 0.00): False,   # 0.15 from the goal: not half way
+             (0.20, 0.10): False,   # 0.11 from the goal but 0.08 from camera
+             (0.20, -0.05): True,   # 0.07 from the goal, rocket 0.13
+             (0.30, 0.00): True}    # past the site (a block stands there in the arena)
+    for (x, y), want in cases.items():
+        got = experiment.toward_goal(jnp.asarray([x, y]), start, goal, sites)
+        assert bool(got) == want, (x, y)
+    assert not bool(experiment.toward_goal(jnp.full(2, jnp.nan), start, goal, sites))  # no baseline ran
