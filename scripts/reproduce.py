@@ -1136,7 +1136,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         "training image). *Path found* is the robot's own first plan on its map. *Random walk* is the baseline "
         "run by `evaluate` on every task: random actions with the same move budget and an oracle stop at the "
         "goal (generous to it). *On the goal's way* (`experiment.toward_goal`) is looser than success: the run ends "
-        "nearer the goal than any other place and at least half way there, our reading of the paper's Table 2 "
+        "at the goal or nearer it than any other place and at least half way there, our reading of the paper's Table 2 "
         "(\"the times that a robot goes in the correct path\"). "
         "Rates: 95 % Wilson intervals over seeds × tasks; counts: mean [95 % interval] "
         "over seeds. The paper reports single runs (figures) except Table 2.\n")
@@ -1176,7 +1176,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         p = E["exp4"]["pooled"]
         add(f"| 4 | spawn → room by name, guided training (all rooms) | {PAPER['exp4']} | {pct(p['success'])}; "
             f"path found {pct(p['path_found'])} | {pct(p['baseline_success'])} |")
-        add(f"| 4 | the same runs: ended on the goal's way (nearer the named box than any other place, at least "
+        add(f"| 4 | the same runs: ended on the goal's way (at the named box or nearer it than any other place, at least "
             f"half way; the paper counted \"the times that a robot goes in the correct path\") | {PAPER['exp4']} | "
             f"{pct(p['toward_goal'])} | {pct(p['baseline_toward_goal'])} |")
     if "exp1" in T:
@@ -1275,7 +1275,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             f"90 % overall.\n")
         add(task_markdown(e["per_task"]))
         add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}. Ended on the goal's way "
-            f"(nearer the named box than any other place, at least half way; the paper's \"goes in the correct "
+            f"(at the named box or nearer it than any other place, at least half way; the paper's \"goes in the correct "
             f"path\"): {pct(e['pooled']['toward_goal'])}, random walk {pct(e['pooled']['baseline_toward_goal'])}.\n")
         r = e["start_recognition"]
         add(f"Place recognition at the start (ground truth): the exploration image nearest to the start view was "
@@ -1425,7 +1425,7 @@ def differences(R) -> list[str]:
         worst = min(E["exp4"]["per_task"], key=lambda r: r["success"]["rate"])
         out.append(f"Exp 4, hardest room: `{worst['task']}` at {pct(worst['success'])}.")
         out.append(f"Exp 4, the paper's measure: Table 2 counts \"the times that a robot goes in the correct path\", "
-                   f"not arrivals within a radius. Read as ending on the goal's way (nearer the named box than any "
+                   f"not arrivals within a radius. Read as ending on the goal's way (at the named box or nearer it than any "
                    f"other place, at least half way there; `experiment.toward_goal`), ours is {pct(p['toward_goal'])} "
                    f"against the random walk's {pct(p['baseline_toward_goal'])} — "
                    f"{verdict(p['toward_goal'])}.")
@@ -1434,8 +1434,8 @@ def differences(R) -> list[str]:
             seen = (f" Measured in this run: the exploration image nearest to the start view faces within "
                     f"{r['tolerance']} rad of the true heading in {pct(r['right'])} of the runs, and a quarter or "
                     f"half turn off in {pct(r['quarter_turn'])} and {pct(r['half_turn'])}.") if r else ""
-            out.append("Exp 4, why below the paper: most runs start correctly recognized, but the map's links "
-                       "between the legs' turns at the centre are often wrong. In a session-7 measurement (8 seeds) "
+            out.append("Exp 4, why below the paper: the start is often recognized right (below), but the map's "
+                       "links between the legs' turns at the centre are often wrong. In a session-7 measurement (8 seeds) "
                        "only half of them joined views a turn step apart or less, and 29 % joined views a quarter or "
                        "half turn apart (from the centre such views show the same ring of blocks with other "
                        "textures). After such a link the robot believes it faces another way and turns back and "

@@ -102,15 +102,16 @@ charged 100 r before its first fragment, as start costs of the multi-source Dijk
 27/128; scene copies with a different photo on each wall 32/128, and those walls with the
 blocks at irregular bearings and radii 24/128, although there the start view is recognized
 right in 83 % (a quarter turn off in 6 %). The paper's Table 2 counts "the times that a
-robot goes in the correct path": read as ending on the goal's way (`toward_goal`), 33/128,
+robot goes in the correct path": read as ending on the goal's way (`toward_goal`, first without its
+success clause), 33/128,
 barely above the 32/128 successes, because failing runs stay at the centre.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
   never be standing at another place, and it is wider than the 0.02 m start jitter.
-- `toward_goal` (and `baseline_toward_goal`): the run ended on the goal's way, nearer the
-  goal than any other place and at most half the start's distance from it (`toward_goal`);
+- `toward_goal` (and `baseline_toward_goal`): the run ended on the goal's way, a success or
+  nearer the goal than any other place and at most half the start's distance from it;
   the paper's Table 2 counted "the times that a robot goes in the correct path", which we
   read so; looser than `success`.
 - `start_heading_error` / `start_position_error`: the exploration image nearest to the
@@ -631,18 +632,18 @@ def _map_quality(the_map, places, trace, unit):
     return precision.astype(jnp.float32), recall.astype(jnp.float32)
 
 
-def toward_goal(final: Array, start: Array, target: Array, sites: Array) -> Array:
+def toward_goal(final: Array, start: Array, target: Array, sites: Array, radius: float | Array) -> Array:
     """Whether a run ended on the goal's way (the paper's Table 2 reading, "the times that a
     robot goes in the correct path", Sec. 5.6), from ground truth: the final position (x, y)
-    is at most half the start's distance from the goal `target`, and nearer to it than to
-    any other place's site of `sites` [P, 2] (sites within 1 mm of the goal, its own and
-    its other words', do not count as others). Looser than `success`, which asks for
-    `success_radius`. NaN positions (no baseline) give False."""
+    is within `radius` of the goal `target` (a success), or at most half the start's
+    distance from it and nearer to it than to any other place's site of `sites` [P, 2]
+    (sites within 1 mm of the goal, its own and its other words', do not count as others).
+    Looser than `success`. NaN positions (no baseline) give False."""
     d_goal = jnp.linalg.norm(final - target)
     others = jnp.linalg.norm(sites - final[None, :], axis=-1)
     same_site = jnp.linalg.norm(sites - target[None, :], axis=-1) < 1e-3
     nearest_other = jnp.min(jnp.where(same_site, jnp.inf, others))
-    return (d_goal <= 0.5 * jnp.linalg.norm(start - target)) & (d_goal < nearest_other)
+    return (d_goal <= radius) | ((d_goal <= 0.5 * jnp.linalg.norm(start - target)) & (d_goal < nearest_other))
 
 
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
@@ -695,14 +696,15 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         driven = jnp.sum(jnp.linalg.norm(jnp.diff(episode.poses[:, :2], axis=0), axis=-1))
         shortest = jnp.linalg.norm(episode.poses[0, :2] - target)
         spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)
-        toward = toward_goal(final[:2], episode.poses[0, :2], target, sites[:, :2])
+        toward = toward_goal(final[:2], episode.poses[0, :2], target, sites[:, :2], config.success_radius)
         # Place recognition at the start, from ground truth: where was the exploration image
         # nearest (in feature space) to the start view taken, against where the robot is?
         start_feature = encoder_lib.place_features(trace.encoder, features.centre_window(episode.images[0]))
         nearest = jnp.argmin(jnp.sum(jnp.square(trace.centre - start_feature), axis=-1))
         heading_error = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[nearest, 2] - episode.poses[0, 2]))))
         position_error = jnp.linalg.norm(trace.poses[nearest, :2] - episode.poses[0, :2])
-        base_toward = toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target, sites[:, :2])
+        base_toward = toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target, sites[:, :2],
+                                  config.success_radius)
         return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
                              replans=episode.replans, path_found=episode.first_plan.reachable,
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,

@@ -50,7 +50,8 @@ def _check_outcomes_and_ground_truth(world, config, out):
             for seed in range(poses.shape[0]):
                 end, start = path[seed, t, -1, :2], poses[seed, t, 0, :2]
                 d = np.linalg.norm(end - goal)
-                want = d <= 0.5 * np.linalg.norm(start - goal) and all(d < np.linalg.norm(end - xy) for xy in others)
+                want = d <= config.success_radius or (d <= 0.5 * np.linalg.norm(start - goal)
+                                                      and all(d < np.linalg.norm(end - xy) for xy in others))
                 assert bool(m[name][seed, t]) == want, (name, seed, t, end)
         assert (m["toward_goal"][:, t] >= m["success"][:, t]).all()  # a success is on the goal's way
     if config.baseline:  # both robots start from the same state
@@ -190,7 +191,8 @@ def test_wander_walk_is_also_the_baseline_walk():
 
 def test_toward_goal_on_the_symbols_arena():
     """`toward_goal` against hand-worked points of exp3_symbols: goal "one" at (0.25, 0),
-    "camera" at 45° (0.177, 0.177), "ichi" on one's own site; the start at the centre."""
+    "camera" at 45° (0.177, 0.177), "ichi" on one's own site; the start at the centre,
+    success radius 0.1; and a start 0.06 from the goal, where only a success counts."""
     world = env.load_world("exp3_symbols")
     sites = jnp.asarray([world.places[w][:2] for w in world.places], jnp.float32)
     goal, start = jnp.asarray(world.places["one"][:2]), jnp.zeros(2)
@@ -200,6 +202,9 @@ def test_toward_goal_on_the_symbols_arena():
              (0.20, -0.05): True,   # 0.07 from the goal, rocket 0.13
              (0.30, 0.00): True}    # past the site (a block stands there in the arena)
     for (x, y), want in cases.items():
-        got = experiment.toward_goal(jnp.asarray([x, y]), start, goal, sites)
+        got = experiment.toward_goal(jnp.asarray([x, y]), start, goal, sites, 0.1)
         assert bool(got) == want, (x, y)
-    assert not bool(experiment.toward_goal(jnp.full(2, jnp.nan), start, goal, sites))  # no baseline ran
+    near = jnp.asarray([0.19, 0.0])  # a start 0.06 from the goal: half way is 0.03, inside the radius
+    assert bool(experiment.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
+    assert not bool(experiment.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
+    assert not bool(experiment.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
