@@ -102,9 +102,9 @@ charged 100 r before its first fragment, as start costs of the multi-source Dijk
 27/128; scene copies with a different photo on each wall 32/128, and those walls with the
 blocks at irregular bearings and radii 24/128, although there the start view is recognized
 right in 83 % (a quarter turn off in 6 %). The paper's Table 2 counts "the times that a
-robot goes in the correct path": read as ending on the goal's way (`toward_goal`, first without its
-success clause), 33/128,
-barely above the 32/128 successes, because failing runs stay at the centre.
+robot goes in the correct path": read as ending on the goal's way (`toward_goal`, measured
+before it counted every success in), 33/128, barely above the 32/128 successes, because
+failing runs stay at the centre.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
