@@ -1281,9 +1281,9 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         add(f"Place recognition at the start (ground truth): the exploration image nearest to the start view was "
             f"taken facing within {r['tolerance']} rad of the robot's true heading in {pct(r['right'])} of the runs, "
             f"about a quarter turn off in {pct(r['quarter_turn'])}, about a half turn off in {pct(r['half_turn'])}, "
-            f"elsewhere in {pct(r['other'])} (taken {r['position_error_m']['mean']:.3f} m from the start on average). "
-            f"The blocks stand every 45° on one circle, so a view a quarter or half turn away shows the same "
-            f"layout with other textures.\n")
+            f"elsewhere in {pct(r['other'])} (taken {r['position_error_m']['mean']:.3f} m from the start on average)."
+            + (" The blocks stand every 45° on one circle, so a view a quarter or half turn away shows the same "
+               "layout with other textures." if c.scene == "exp3_symbols" else "") + "\n")
         add("![exp4](exp4_rooms.png)\n")
 
     if R["robustness"]:
@@ -1335,7 +1335,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         add("")
     add("## Configurations\n")
     for name, cfg in R["configs"].items():
-        changed = {k: v for k, v in cfg.items()}
+        changed = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}  # JSON (--report-only) keeps lists
         add(f"- **{name}**: " + ", ".join(f"{k}={v}" for k, v in changed.items()))
     add("\nEverything above is in `results.json` (per-seed rows included).")
     text = "\n".join(L) + "\n"

@@ -697,14 +697,14 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         shortest = jnp.linalg.norm(episode.poses[0, :2] - target)
         spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)
         toward = toward_goal(final[:2], episode.poses[0, :2], target, sites[:, :2], config.success_radius)
+        base_toward = toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target, sites[:, :2],
+                                  config.success_radius)
         # Place recognition at the start, from ground truth: where was the exploration image
         # nearest (in feature space) to the start view taken, against where the robot is?
         start_feature = encoder_lib.place_features(trace.encoder, features.centre_window(episode.images[0]))
         nearest = jnp.argmin(jnp.sum(jnp.square(trace.centre - start_feature), axis=-1))
         heading_error = jnp.abs(jnp.angle(jnp.exp(1j * (trace.poses[nearest, 2] - episode.poses[0, 2]))))
         position_error = jnp.linalg.norm(trace.poses[nearest, :2] - episode.poses[0, :2])
-        base_toward = toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target, sites[:, :2],
-                                  config.success_radius)
         return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
                              replans=episode.replans, path_found=episode.first_plan.reachable,
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
