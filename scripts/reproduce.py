@@ -59,6 +59,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS = ("exp1", "exp2", "exp3", "exp4")
 COMMANDS = ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four")
 PAPER_GOAL_IMAGES = (40, 100)  # Fig. 12: the 40th and the 100th training images as goals
+# `experiment.toward_goal` in words, for Exp 4's goal by room name (our reading of Table 2, which counts
+# "the times that a robot goes in the correct path")
+TOWARD = "at the named box or nearer it than any other place, at least half way"
 
 # Exploration moves per experiment; the rest of Config keeps its defaults (other work tunes them).
 SIZES = {
@@ -1176,8 +1179,8 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         p = E["exp4"]["pooled"]
         add(f"| 4 | spawn → room by name, guided training (all rooms) | {PAPER['exp4']} | {pct(p['success'])}; "
             f"path found {pct(p['path_found'])} | {pct(p['baseline_success'])} |")
-        add(f"| 4 | the same runs: ended on the goal's way (at the named box or nearer it than any other place, at least "
-            f"half way; the paper counted \"the times that a robot goes in the correct path\") | {PAPER['exp4']} | "
+        add(f"| 4 | the same runs: ended on the goal's way ({TOWARD}; the paper counted \"the times that a robot "
+            f"goes in the correct path\") | {PAPER['exp4']} | "
             f"{pct(p['toward_goal'])} | {pct(p['baseline_toward_goal'])} |")
     if "exp1" in T:
         t = T["exp1"]
@@ -1275,8 +1278,7 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             f"90 % overall.\n")
         add(task_markdown(e["per_task"]))
         add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}. Ended on the goal's way "
-            f"(at the named box or nearer it than any other place, at least half way; the paper's \"goes in the correct "
-            f"path\"): {pct(e['pooled']['toward_goal'])}, random walk {pct(e['pooled']['baseline_toward_goal'])}.\n")
+            f"({TOWARD}; the paper's \"goes in the correct path\"): {pct(e['pooled']['toward_goal'])}, random walk {pct(e['pooled']['baseline_toward_goal'])}.\n")
         r = e["start_recognition"]
         add(f"Place recognition at the start (ground truth): the exploration image nearest to the start view was "
             f"taken facing within {r['tolerance']} rad of the robot's true heading in {pct(r['right'])} of the runs, "
@@ -1425,8 +1427,8 @@ def differences(R) -> list[str]:
         worst = min(E["exp4"]["per_task"], key=lambda r: r["success"]["rate"])
         out.append(f"Exp 4, hardest room: `{worst['task']}` at {pct(worst['success'])}.")
         out.append(f"Exp 4, the paper's measure: Table 2 counts \"the times that a robot goes in the correct path\", "
-                   f"not arrivals within a radius. Read as ending on the goal's way (at the named box or nearer it than any "
-                   f"other place, at least half way there; `experiment.toward_goal`), ours is {pct(p['toward_goal'])} "
+                   f"not arrivals within a radius. Read as ending on the goal's way ({TOWARD}; "
+                   f"`experiment.toward_goal`), ours is {pct(p['toward_goal'])} "
                    f"against the random walk's {pct(p['baseline_toward_goal'])} — "
                    f"{verdict(p['toward_goal'])}.")
         if p["success"]["rate"] < 0.5:

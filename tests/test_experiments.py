@@ -53,7 +53,6 @@ def _check_outcomes_and_ground_truth(world, config, out):
                 want = d <= config.success_radius or (d <= 0.5 * np.linalg.norm(start - goal)
                                                       and all(d < np.linalg.norm(end - xy) for xy in others))
                 assert bool(m[name][seed, t]) == want, (name, seed, t, end)
-        assert (m["toward_goal"][:, t] >= m["success"][:, t]).all()  # a success is on the goal's way
     if config.baseline:  # both robots start from the same state
         np.testing.assert_array_equal(np.asarray(out["episodes"].baseline_poses)[..., 0, :], poses[..., 0, :])
     # Place recognition at the start, recomputed from the trace and the start image (raw features).

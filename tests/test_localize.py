@@ -16,26 +16,21 @@ def _learned(seed=0, n=300, dim=8):
     return state, rng
 
 
-def _reference_ranks(state, x, sigma, k, among=None):
-    """NumPy: the k nearest live nodes (among `among`), those within sigma * T_node keep
-    their order; a node's place is the node itself (labels = node index)."""
+def _reference_candidates(state, x, sigma, k, among=None):
+    """NumPy: which of the k nearest live nodes (among `among`) lie within sigma * T_node
+    (Eq. 12); a node's place is the node itself (labels = node index)."""
     w, alive = np.asarray(state.weights, np.float64), np.asarray(state.alive)
     edges = np.asarray(state.edge_age) >= 0
     live = alive if among is None else alive & among
     d = np.where(live, np.linalg.norm(w - x, axis=1), np.inf)
-    ranks, r = np.full(len(w), np.inf), 0
+    passed = np.zeros(len(w), bool)
     for node in np.argsort(d, kind="stable")[:k]:
         if not np.isfinite(d[node]):
             continue
         others = np.linalg.norm(w - w[node], axis=1)
-        if edges[node].any():
-            t = others[edges[node]].max()
-        else:
-            t = others[alive & (np.arange(len(w)) != node)].min()
-        if d[node] <= sigma * t:
-            ranks[node] = r
-            r += 1
-    return ranks
+        t = others[edges[node]].max() if edges[node].any() else others[alive & (np.arange(len(w)) != node)].min()
+        passed[node] = d[node] <= sigma * t
+    return passed
 
 
 def test_candidates_match_numpy():
@@ -50,7 +45,7 @@ def test_candidates_match_numpy():
         among = rng.random(64) < 0.7 if i % 2 else None
         mask = localize.candidates(state, jnp.asarray(x, jnp.float32), sigma, labels, 4,
                                    None if among is None else jnp.asarray(among))
-        want = np.isfinite(_reference_ranks(state, x, sigma, 4, among))
+        want = _reference_candidates(state, x, sigma, 4, among)
         np.testing.assert_array_equal(np.asarray(mask), want)
         rejected += int(want.sum() < 4)
     assert rejected > 5  # some queries had hypotheses rejected by σ_r
