@@ -150,6 +150,7 @@ RULES = ("soinn", "literal")
 GOALS_BY = ("image", "word")
 FEATURES = ("raw", "learned")
 BINDINGS = ("visit", "views")
+PERCEPTIONS = ("camera", "oracle")
 UNITS = ("cluster", "node")
 
 
@@ -199,6 +200,8 @@ class Config:
     word_binding: str = "views"  # words bound to views of the place shown with them, or "visit": to the
     # exploration's own images taken at the place (the paper's Exp 4 reading; see goal_places)
     nav_moves: int = 20
+    perception: str = "camera"  # what navigation localizes from: the camera, or "oracle" (an ablation, not
+    # the paper): the exploration view nearest to the true pose (navigate.oracle_view), perfect recognition
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
     failure_penalty: float = 0.0  # extra cost of a fragment the robot saw fail, when replanning (0: the paper)
     hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
@@ -219,7 +222,7 @@ class Config:
         problems = []
         for name, allowed in (("policy", POLICIES), ("rules", RULES), ("goal_by", GOALS_BY), ("place_unit", UNITS),
                               ("features", FEATURES), ("word_binding", BINDINGS), ("walk", WALKS),
-                              ("texture_filter", ("nearest", "mip"))):
+                              ("texture_filter", ("nearest", "mip")), ("perception", PERCEPTIONS)):
             if getattr(self, name) not in allowed:
                 problems.append(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("explore_moves", "guide_leg_moves", "windows", "place_capacity", "action_capacity",
@@ -688,7 +691,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                               baseline_target=target if config.baseline else None, radius=config.success_radius,
                               labels=labels, goal_mask=goal_mask, hypotheses=config.hypotheses,
                               among=among, encoder=trace.encoder, failure_penalty=config.failure_penalty,
-                              walk=config.walk, wander_steer=config.wander_steer)
+                              walk=config.walk, wander_steer=config.wander_steer,
+                              oracle=(trace.poses, trace.windows) if config.perception == "oracle" else None)
         episode, base_success = result if config.baseline else (result, jnp.bool_(False))
         episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         final = episode.poses[-1]

@@ -21,6 +21,12 @@ Deviations from the paper, each behind an argument whose default is the paper's 
   pass σ_r) and a goal given as a set of places; planning starts from all of them at once
   (`graph.plan_multi`) and an arrival counts when the expected place is among them.
 
+An ablation, not the paper: `oracle` replaces what the camera shows at the centre by the
+exploration view taken nearest to the robot's true pose (`oracle_view`), i.e. perfect place
+recognition while navigating, so that failures of recognition and failures of the learned
+map and its actions can be told apart (the map itself is still the one learned from the
+camera).
+
 Whether it *really* got there is judged by the caller from the simulator's ground truth
 (`soiam_jax.experiment`), never from this belief. Pure: one `lax.scan` over a fixed move
 budget, vmappable over tasks and seeds (finished runs stop moving).
@@ -68,6 +74,27 @@ def _empty_plan(c: int, action_dim: int) -> graph.Plan:
     return graph.Plan(nodes=jnp.full((c,), -1, jnp.int32), num_nodes=jnp.int32(0),
                       actions=jnp.zeros((c, action_dim), jnp.float32),
                       assoc_index=jnp.full((c,), -1, jnp.int32), reachable=jnp.bool_(False))
+
+
+ORACLE_YAW_M = 0.5  # oracle pose distance: metres + this × |Δyaw| (rad), so 0.1 rad of heading counts as 5 cm
+
+
+def nearest_shot(pose: Array, shot_poses: Array, yaw_m: float = ORACLE_YAW_M) -> Array:
+    """Index of the exploration image whose true pose (x, y, yaw) [N, 3] is nearest to
+    `pose`: distance in metres plus `yaw_m` × the wrapped heading difference."""
+    dxy = jnp.linalg.norm(shot_poses[:, :2] - pose[None, :2], axis=-1)
+    dyaw = jnp.abs(jnp.angle(jnp.exp(1j * (shot_poses[:, 2] - pose[2]))))
+    return jnp.argmin(dxy + yaw_m * dyaw)
+
+
+def oracle_view(image: Array, pose: Array, shot_poses: Array, shot_windows: Array) -> Array:
+    """`image` with its centre window (the test feature, `features.centre_window`) replaced
+    by that of the exploration image taken nearest to the true `pose` (`nearest_shot`;
+    `shot_windows` [N, 24 * 24]): the view a perfect place recognizer would match."""
+    size = int(round(shot_windows.shape[-1] ** 0.5))
+    h, w = image.shape
+    window = shot_windows[nearest_shot(pose, shot_poses)].reshape(size, size).astype(image.dtype)
+    return jax.lax.dynamic_update_slice(image, window, ((h - size) // 2, (w - size) // 2))
 
 
 FAILED_EDGES = 8  # the most recent arrival mismatches a navigator remembers
@@ -144,7 +171,7 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         baseline_target: Array | None = None, radius: float = 0.1, labels: Array | None = None,
         goal_mask: Array | None = None, hypotheses: int = 1, among: Array | None = None,
         encoder: dict | None = None, failure_penalty: float | Array = 0.0, walk: str = "uniform",
-        wander_steer: float = 0.3):
+        wander_steer: float = 0.3, oracle: tuple[Array, Array] | None = None):
     """Navigate from the robot's current state to the goal cluster `goal` (int32) in at
     most `max_moves` moves. `sigma` is σ_r, a multiple of the nearest node's threshold T.
     `labels` [C] are the map's place labels (default: the memory's clusters; pass
@@ -162,7 +189,10 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
     [C] bool restricts localization to those nodes (`localize.on_map`). `encoder`: the
     learned input layer the memory was trained with (`soiam_jax.encoder`), None for raw
     pixel windows. `failure_penalty` > 0 adds that cost to the fragments the robot saw
-    fail (the last `FAILED_EDGES`) when it replans; 0 is the paper's replanning."""
+    fail (the last `FAILED_EDGES`) when it replans; 0 is the paper's replanning. `oracle`
+    (poses [N, 3], raw centre windows [N, 576] of the exploration images) makes every view
+    the exploration view nearest to the true pose (`oracle_view`; module doc), an ablation;
+    the episode then records those views."""
     if walk not in ("uniform", "wander"):
         raise ValueError(f"walk must be 'uniform' or 'wander', got {walk!r}")
     goal = jnp.asarray(goal, jnp.int32)
@@ -181,7 +211,10 @@ def run(world: env.World, places: memory.MemoryState, the_map: graph.Map, state:
         k, index = inputs
         k_obs, k_base = jax.random.split(k)
         pose = env.pose(world, s)
-        nav, go, action, record = decide(nav, env.observe(world, s, k_obs))
+        image = env.observe(world, s, k_obs)
+        if oracle is not None:
+            image = oracle_view(image, pose, *oracle)
+        nav, go, action, record = decide(nav, image)
         if with_baseline:
             base_pose = env.pose(world, base)
             done = done | (jnp.linalg.norm(base_pose[:2] - target) <= radius)

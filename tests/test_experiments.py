@@ -207,3 +207,26 @@ def test_toward_goal_on_the_symbols_arena():
     assert bool(experiment.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
     assert not bool(experiment.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
     assert not bool(experiment.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
+
+
+def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose():
+    """`perception="oracle"` (the recognition ablation of Exp 4): before every move the
+    navigator's test window is the centre window of the exploration image taken nearest to
+    its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed here in NumPy from the
+    episode's true poses and the trace; the ground-truth metrics hold as with the camera."""
+    config = experiment.Config(policy="guide", perception="oracle", **TINY)
+    world, fn = experiment.compile_run(config)
+    out = fn(jax.random.split(jax.random.key(0), 2))
+    m = _check_outcomes_and_ground_truth(world, config, out)
+    shots = np.asarray(out["trace"].poses, np.float64)  # [S, N, 3]
+    windows = np.asarray(out["trace"].windows)  # [S, N, 576]
+    poses = np.asarray(out["episodes"].poses, np.float64)  # [S, T, M + 1, 3]
+    seen = np.asarray(jax.vmap(jax.vmap(jax.vmap(features.centre_window)))(out["episodes"].images))
+    seen = seen.reshape(seen.shape[:3] + (-1,))
+    for s, t, k in np.ndindex(poses.shape[:3]):
+        pose = poses[s, t, k]
+        cost = (np.linalg.norm(shots[s, :, :2] - pose[:2], axis=-1)
+                + navigate.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[s, :, 2] - pose[2])))))
+        shown = np.flatnonzero((windows[s] == seen[s, t, k]).all(-1))  # the shots this view is a copy of
+        assert shown.size and cost[shown].min() <= cost.min() + 1e-5, (s, t, k)
+    print("oracle tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
