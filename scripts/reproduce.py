@@ -634,7 +634,8 @@ def _wrap(text, width):
 
 
 def fig_rates(path, groups, title, paper_line=None, ylabel="rate"):
-    """Grouped bars with Wilson intervals: groups = [(label, {series: wilson dict})]."""
+    """Grouped bars with Wilson intervals: groups = [(label, {series: wilson dict})]; the
+    series are the first group's, and a group may leave some of them out (no bar)."""
     import numpy as np
 
     series = list(groups[0][1])
@@ -644,9 +645,10 @@ def fig_rates(path, groups, title, paper_line=None, ylabel="rate"):
     colours = ["tab:blue", "tab:orange", "0.6", "tab:green", "tab:purple"]  # red is the paper line
     for i, name in enumerate(series):
         x = np.arange(len(groups)) + (i - (len(series) - 1) / 2) * width
-        r = [g[1][name] for g in groups]
-        val = np.array([v["rate"] for v in r])
-        err = np.clip(np.nan_to_num(np.array([[v["rate"] - v["low"], v["high"] - v["rate"]] for v in r]).T), 0, 1)
+        missing = {"rate": np.nan, "low": np.nan, "high": np.nan}
+        r = [g[1].get(name, missing) for g in groups]
+        val = np.array([v["rate"] for v in r], float)
+        err = np.clip(np.nan_to_num(np.array([[v["rate"] - v["low"], v["high"] - v["rate"]] for v in r], float).T), 0, 1)
         ax.bar(x, val, width, yerr=err, capsize=3, color=colours[i % len(colours)], label=name)
     if paper_line is not None:
         ax.axhline(paper_line, c="tab:red", ls="--", lw=1, label=f"paper ({100 * paper_line:.0f} %)")
@@ -915,6 +917,10 @@ def main(argv=None) -> int:
             s_spec, t_spec = low.out_info
             units.add(f"{name}.evaluate", evaluate_program(w, c), ke_, s_spec, t_spec, *noise(c),
                       ident=f"exp3_symbols {c!r}")
+            if name == "exp4":  # the recognition ablation: the same memories, perfect place recognition
+                oracle = dataclasses.replace(c, perception="oracle")
+                units.add("exp4.evaluate_oracle", evaluate_program(w, oracle), ke_, s_spec, t_spec, *noise(c),
+                          ident=f"exp3_symbols {oracle!r}")
     units.wait()
     compile_wall = time.perf_counter() - t_compile0
     print(f"all programs ready in {compile_wall:.1f} s (tracing + compiling, {args.threads} threads)", flush=True)
@@ -1066,6 +1072,9 @@ def main(argv=None) -> int:
             entry["commands"] = [{"command": cmd, "task": task} for cmd, task in zip(COMMANDS, c.tasks)]
         else:
             entry["start_recognition"] = start_recognition(m_)
+            r_o, _ = units.run("exp4.evaluate_oracle", ke_, s_, t_, *noise(c), label="evaluate, oracle perception")
+            m_o = to_host(r_o["metrics"])
+            entry["oracle_perception"] = {"per_task": task_table(m_o, c.tasks), "pooled": pooled(m_o)}
         results["experiments"][name] = entry
         results["timing"][name] = {"explore_learn_s": tx, "evaluate_s": te, "seeds": seeds, "tasks": len(c.tasks),
                                    "images": c.num_images}
@@ -1081,7 +1090,10 @@ def main(argv=None) -> int:
                                     "on the goal's way": entry["pooled"]["toward_goal"],
                                     "path found": entry["pooled"]["path_found"],
                                     "random walk": entry["pooled"]["baseline_success"],
-                                    "random walk, goal's way": entry["pooled"]["baseline_toward_goal"]})],
+                                    "random walk, goal's way": entry["pooled"]["baseline_toward_goal"]})] +
+                    [("all rooms, oracle perception", {k: entry["oracle_perception"]["pooled"][v] for k, v in (
+                        ("true success", "success"), ("on the goal's way", "toward_goal"),
+                        ("path found", "path_found"))})],
                     "Exp 4: guided training, goal by room name (95 % Wilson)", paper_line=0.9)
         else:
             guarded("exp3 commands", fig_rates, out / "exp3_commands.png",
@@ -1182,6 +1194,11 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
         add(f"| 4 | the same runs: ended on the goal's way ({TOWARD}; the paper counted \"the times that a robot "
             f"goes in the correct path\") | {PAPER['exp4']} | "
             f"{pct(p['toward_goal'])} | {pct(p['baseline_toward_goal'])} |")
+        o = E["exp4"].get("oracle_perception")
+        if o:
+            add(f"| 4 | the same memories, navigating with perfect place recognition (ablation, "
+                f"`perception=oracle`) | — | {pct(o['pooled']['success'])}; path found "
+                f"{pct(o['pooled']['path_found'])} | {pct(o['pooled']['baseline_success'])} |")
     if "exp1" in T:
         t = T["exp1"]
         if "optimization_level=0" in R["xla_flags"]:
@@ -1286,6 +1303,15 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
             f"elsewhere in {pct(r['other'])} (taken {r['position_error_m']['mean']:.3f} m from the start on average)."
             + (" The blocks stand every 45° on one circle, so a view a quarter or half turn away shows the same "
                "layout with other textures." if c.scene == "exp3_symbols" else "") + "\n")
+        o = e.get("oracle_perception")
+        if o:
+            add(f"Ablation, perfect place recognition (`perception=oracle`, not the paper): the same memories and "
+                f"map, but while navigating the robot's test window is that of the exploration image taken nearest "
+                f"to its true pose (`navigate.oracle_view`). True success {pct(o['pooled']['success'])} against "
+                f"{pct(e['pooled']['success'])} with the camera; on the goal's way {pct(o['pooled']['toward_goal'])}; "
+                f"path found {pct(o['pooled']['path_found'])}; outcomes {outcomes_text(o['pooled']['outcomes'])}. "
+                f"What recognition alone cannot recover is the map's: its places and links were learned from "
+                f"the camera.\n")
         add("![exp4](exp4_rooms.png)\n")
 
     if R["robustness"]:
@@ -1442,6 +1468,17 @@ def differences(R) -> list[str]:
                        "half turn apart (from the centre such views show the same ring of blocks with other "
                        "textures). After such a link the robot believes it faces another way and turns back and "
                        "forth; most failures end out_of_moves at the centre (README, 'Honest status')." + seen)
+            o = E["exp4"].get("oracle_perception")
+            if o:
+                out.append(f"Exp 4, recognition or map: with perfect place recognition while navigating (the "
+                           f"exploration view nearest to the true pose, `perception=oracle`) the same memories reach "
+                           f"{pct(o['pooled']['success'])} (outcomes {outcomes_text(o['pooled']['outcomes'])}), "
+                           f"against {pct(p['success'])} with the camera: "
+                           + ("still below the paper, so the map learned from the camera (its places and links), "
+                              "not only recognition while navigating, keeps the robot from the goal."
+                              if o["pooled"]["success"]["high"] < 0.9 else
+                              "its interval reaches the paper's 90 %, so recognition while navigating may be "
+                              "most of the gap."))
     for name, rows in (("Exp 1", E.get("exp1", {}).get("per_task")), ("Exp 2 after phase 2",
                        E.get("exp2", {}).get("after_phase2", {}).get("per_task")),
                        ("Exp 3", E.get("exp3", {}).get("per_task")), ("Exp 4", E.get("exp4", {}).get("per_task"))):

@@ -106,6 +106,14 @@ robot goes in the correct path": read as ending on the goal's way (`toward_goal`
 before it counted every success in), 33/128, barely above the 32/128 successes, because
 failing runs stay at the centre.
 
+Session 8, recognition or map (`perception="oracle"`, an ablation: while navigating, the test
+window is that of the exploration image taken nearest to the true pose, `navigate.oracle_view`;
+the memories and the map are the camera's): on the key-1 seeds 58/128 = 45 % against 32/128
+with the camera (random walk 10/128; outcomes reached 59, no_path 12, out_of_moves 57); on key
+0, 8 seeds, 11/32 against 4/32. Perfect recognition while navigating nearly doubles success
+and still stays at half the paper's: the map learned from the camera (its alias links between
+the legs) is the larger limit.
+
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
   quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
