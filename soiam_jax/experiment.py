@@ -108,11 +108,17 @@ failing runs stay at the centre.
 
 Session 8, recognition or map (`perception="oracle"`, an ablation: while navigating, the test
 window is that of the exploration image taken nearest to the true pose, `navigate.oracle_view`;
-the memories and the map are the camera's): on the key-1 seeds 58/128 = 45 % against 32/128
-with the camera (random walk 10/128; outcomes reached 59, no_path 12, out_of_moves 57); on key
-0, 8 seeds, 11/32 against 4/32. Perfect recognition while navigating nearly doubles success
-and still stays at half the paper's: the map learned from the camera (its alias links between
-the legs) is the larger limit.
+the memories and the map are the camera's; `scripts/ablate_recognition.py`): on 256 seeds x 4
+rooms (key 2, one H200) 373/1024 = 36.4 % [33.5, 39.4] against 192/1024 = 18.8 % with the
+camera (random walk 86/1024; oracle outcomes reached 375, no_path 109, out_of_moves 540); on
+the key-1 seeds (CPU) 58/128 against 32/128. Perfect recognition while navigating doubles
+success and still stays far below the paper's 90 %: most of the gap is the map learned from
+the camera (each leg's ring of centre views is its own chain, joined to the others only where
+a view merged into another leg's node, often an alias). Tried on 128 seeds x 4 rooms (key 2,
+H200; the protocol 103/512 = 20.1 %, random walk 38/512), not adopted: the whole 40x40 image as
+the feature, for training and test, 109/512 (32x32: 101/512; 40x40 with `image_blur=1`:
+112/512); confirming an arrival also when the view lies within 1, 2 or 3 T of the expected
+node (though another node is nearer) 94, 85 and 73/512.
 
 Metrics (all from ground truth, never from the robot's belief):
 - `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
