@@ -1,9 +1,9 @@
 """Recognition or map? Experiment 4 with the camera against perfect place recognition.
 
-Every seed explores and learns once (`experiment.EXP4_PROTOCOL`); then the same memories
+Every seed explores and learns once (`protocols.EXP4`); then the same memories
 and map navigate the four rooms twice with the same keys: localizing from the camera (the
 paper), and from the exploration view taken nearest to the true pose
-(`perception="oracle"`, `navigate.oracle_view`). The gap between the two is what place
+(`nav.perception="oracle"`, `navigators.perception.oracle_view`). The gap between the two is what place
 recognition while navigating costs; what the oracle still misses is the map's. Prints a
 table (true success, on the goal's way, path found, the random walk of the same runs, with
 95 % Wilson intervals over seeds x rooms, outcomes) and a one-sided Fisher exact p of
@@ -16,7 +16,6 @@ oracle over camera.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import pathlib
@@ -40,10 +39,9 @@ def main(argv=None) -> dict:
     import numpy as np
     from scipy.stats import fisher_exact
 
-    from soiam_jax import experiment, navigate, stats, sweep
+    from soiam_jax import experiment, navigate, protocols, stats, sweep
 
-    camera = experiment.Config(**experiment.EXP4_PROTOCOL)
-    oracle = dataclasses.replace(camera, perception="oracle")
+    camera, oracle = protocols.EXP4.config("full"), protocols.EXP4_ORACLE.config("full")
     world = experiment.load_world(camera)
 
     def one(key):

@@ -1,4 +1,4 @@
-"""Benchmark of the learned encoder's training (issue 7): wall time per seed and steps/s.
+"""Benchmark of the learned encoder's training (`memory.features="learned"`): wall time per seed and steps/s.
 
 Baseline, measured in the same run: one seed's encoder per call (what a loop over seeds
 would do). The sweep trains every seed's encoder in one `vmap` (`features=learned`), so
@@ -29,10 +29,10 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", default="8,64", help="comma-separated seed counts")
     p.add_argument("--frames", type=int, default=61, help="images per exploration (default: 60 moves + 1)")
-    p.add_argument("--steps", type=int, default=experiment.Config().encoder_steps)
+    p.add_argument("--steps", type=int, default=experiment.Config().memory.encoder_steps)
     p.add_argument("--json", default=None)
     args = p.parse_args()
-    config = encoder.EncoderConfig(steps=args.steps, out_dim=experiment.Config().encoder_dim)
+    config = encoder.EncoderConfig(steps=args.steps, out_dim=experiment.Config().memory.encoder_dim)
     info = sweep.device_info()
     print(f"# bench_encoder: {info['device_kind']} x{info['devices']} ({info['backend']}), jax {jax.__version__}")
     print(f"# encoder: MLP 576-{'-'.join(map(str, config.hidden))}-{config.out_dim}, {config.steps} Adam steps, "

@@ -39,8 +39,8 @@ def main():
     config = experiment.Config().with_overrides(args.set)
     info = sweep.device_info()
     print(f"# bench_sweep: {info['device_kind']} x{info['devices']} ({info['backend']}), jax {jax.__version__}")
-    print(f"# config: {config.scene}, {config.policy} exploration of {config.explore_moves} moves, "
-          f"{len(config.tasks_for(experiment.load_world(config)))} tasks x {config.nav_moves} moves per seed")
+    print(f"# config: {config.world.scene}, {config.explore.policy} exploration of {config.explore.moves} moves, "
+          f"{len(config.tasks_for(experiment.load_world(config)))} tasks x {config.nav.moves} moves per seed")
 
     # Baseline: one seed per call, compiled once for a batch of 1.
     world, fn = experiment.compile_run(config)

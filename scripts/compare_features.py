@@ -1,4 +1,4 @@
-"""Raw pixels against learned place features (issue 7), over many seeds, with 95 % intervals.
+"""Raw pixels against learned place features, over many seeds, with 95 % intervals.
 
 For each arena and input layer (`features=raw`, the paper's 24x24 windows, or `learned`,
 an encoder each seed trains on its own exploration, `soiam_jax.encoder`), every seed
@@ -36,12 +36,12 @@ CONDITIONS = (("paper noise (0.02)", 0.02, 0.0), ("image noise 0.08", 0.08, 0.0)
               ("brightness +0.15", 0.02, 0.15))
 EXP4_ROOMS = ("ichi", "ni", "san", "yon")
 ARENAS = {
-    # The Experiment 1 room with the guide (the best-scoring protocol, experiment.Config doc),
+    # The Experiment 1 room with the guide (the best-scoring protocol, docs/findings.md),
     # spawn -> each block, goals by image; and Experiment 4's protocol (guided training, goals by
     # word) in the symbol arena, to the boxes ichi-yon (reproduce.py's Exp. 4 uses one-four).
-    "exp1": dict(scene="exp1_blocks", policy="guide", explore_moves=96),
-    "exp4": dict(scene="exp3_symbols", policy="guide", guide_targets=EXP4_ROOMS, goal_by="word",
-                 explore_moves=48, tasks=tuple(f"spawn>{r}" for r in EXP4_ROOMS)),
+    "exp1": {"world.scene": "exp1_blocks", "explore.policy": "guide", "explore.moves": 96},
+    "exp4": {"world.scene": "exp3_symbols", "explore.policy": "guide", "explore.guide_targets": EXP4_ROOMS,
+             "nav.goal_by": "word", "explore.moves": 48, "eval.tasks": tuple(f"spawn>{r}" for r in EXP4_ROOMS)},
 }
 
 
@@ -140,7 +140,7 @@ def plot(results: dict, path: pathlib.Path) -> None:
 
 
 def put_in_report(report: pathlib.Path, text: str) -> None:
-    block = f"{BEGIN}\n## Raw pixels against learned features (issue 7)\n\n{text}\n{END}\n"
+    block = f"{BEGIN}\n## Raw pixels against learned features\n\n{text}\n{END}\n"
     old = report.read_text() if report.exists() else ""
     if BEGIN in old and END in old:
         new = old[:old.index(BEGIN)] + block + old[old.index(END) + len(END):].lstrip("\n")
@@ -183,7 +183,7 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     try:
-        configs = {(a, f): experiment.Config(**ARENAS[a], features=f).with_overrides(args.set)
+        configs = {(a, f): experiment.Config().replace({**ARENAS[a], "memory.features": f}).with_overrides(args.set)
                    for a in only for f in ("raw", "learned")}
         worlds = {a: experiment.load_world(configs[(a, "raw")]) for a in only}
         for (a, _), c in configs.items():
@@ -224,7 +224,7 @@ def main(argv=None) -> int:
     notes = ""  # a hand-written analysis below the marker survives a rerun (check it against the new numbers)
     if (out / "FEATURES.md").exists() and NOTES in (old := (out / "FEATURES.md").read_text()):
         notes = "\n" + old[old.index(NOTES):]
-    (out / "FEATURES.md").write_text("# Raw pixels against learned features (issue 7)\n\n" + __doc__.split("\n\n")[1]
+    (out / "FEATURES.md").write_text("# Raw pixels against learned features\n\n" + __doc__.split("\n\n")[1]
                                      + "\n\n" + text + "\n![raw vs learned](features.png)\n" + notes)
     try:
         plot(results, out / "features.png")

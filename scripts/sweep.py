@@ -1,7 +1,8 @@
 """The main job: many seeds of the SOIAM navigation experiment, sharded, checkpointed, resumable.
 
     python scripts/sweep.py                       # 64 seeds of Experiment 1 (the default)
-    python scripts/sweep.py --seeds 512 --chunk 128 --scene exp3_symbols --set goal_by=word
+    python scripts/sweep.py --seeds 512 --chunk 128 --scene exp3_symbols --set nav.goal_by=word
+    python scripts/sweep.py --protocol exp4 --seeds 256  # one of the paper's experiments (soiam_jax.protocols)
     python scripts/sweep.py --resume runs/20261214-101500   # finish an interrupted sweep
     python scripts/sweep.py --quick               # a small, fast sweep (8 seeds, short runs)
 
@@ -13,19 +14,20 @@ Every error in the arguments is reported in one line before anything is compiled
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
 import os
 import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-QUICK = dict(explore_moves=40, nav_moves=10, queries_per_place=2)
+QUICK = {"explore.moves": 40, "nav.moves": 10, "eval.queries_per_place": 2}
 
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (default 64; 8 with --quick)")
+    p.add_argument("--protocol", default=None, help="one of the paper's experiments as a single-phase protocol "
+                   "(exp1, exp3, exp4, exp4_oracle; soiam_jax.protocols), instead of the default job")
     p.add_argument("--scene", default=None, help="a scene name from scenes/ or an MJCF path (default exp1_blocks)")
     p.add_argument("--explore-steps", type=int, default=None, help="exploration moves per seed")
     p.add_argument("--tasks", default=None, help="navigation tasks per seed, 'start>goal,...' (start: spawn, a place "
@@ -34,7 +36,7 @@ def parse(argv):
     p.add_argument("--resume", default=None, metavar="DIR", help="finish the sweep in DIR with its own settings")
     p.add_argument("--chunk", type=int, default=64, help="seeds per device batch (bounds memory; default 64)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed (seed i uses fold_in(key(base), i))")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any experiment.Config field")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field as group.field=value, e.g. nav.sigma=3 (soiam_jax.config)")
     p.add_argument("--quick", action="store_true", help="small and fast: 8 seeds, 40 exploration moves, 10 nav moves")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--distributed", action="store_true",
@@ -44,25 +46,33 @@ def parse(argv):
 
 def build(args):
     """(config, seeds, out, chunk, base_seed, resume) from the arguments; ValueError on bad input."""
-    from soiam_jax import checkpoint, experiment
+    from soiam_jax import checkpoint, experiment, protocols
 
     if args.resume:
         out = pathlib.Path(args.resume)
         config, meta = checkpoint.read_config(out), checkpoint.read_meta(out)
         given = [flag for flag, value in (("--seeds", args.seeds), ("--scene", args.scene), ("--tasks", args.tasks),
+                                          ("--protocol", args.protocol),
                                           ("--explore-steps", args.explore_steps), ("--out", args.out))
                  if value is not None] + (["--set"] if args.set else []) + (["--quick"] if args.quick else [])
         if given:
             raise ValueError(f"--resume uses the sweep's own settings; drop {', '.join(given)}")
         return config, meta["seeds"], out, meta["chunk"], meta["base_seed"], True
-    fields = dict(QUICK) if args.quick else {}
+    fields = {}
     if args.scene is not None:
-        fields["scene"] = args.scene
+        fields["world.scene"] = args.scene
     if args.explore_steps is not None:
-        fields["explore_moves"] = args.explore_steps
+        fields["explore.moves"] = args.explore_steps
     if args.tasks is not None:
-        fields["tasks"] = args.tasks
-    config = dataclasses.replace(experiment.Config(), **fields).with_overrides(args.set)
+        fields["eval.tasks"] = args.tasks
+    if args.protocol is not None:
+        protocol = protocols.get(args.protocol)
+        if len(protocol.scenes) > 1 or protocol.navigate_in:
+            raise ValueError(f"--protocol {protocol.name} learns in {len(protocol.scenes)} phases, the sweep in one: "
+                             f"run it with scripts/reproduce.py --only {protocol.name}")
+        config = protocol.config("quick" if args.quick else "full", args.set).replace(fields)
+    else:
+        config = experiment.Config().replace({**(QUICK if args.quick else {}), **fields}).with_overrides(args.set)
     seeds = args.seeds if args.seeds is not None else (8 if args.quick else 64)
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
@@ -71,7 +81,7 @@ def build(args):
     out = pathlib.Path(args.out or ROOT / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
     world = experiment.load_world(config)  # scene errors before any compilation
     config.tasks_for(world)
-    if config.policy == "guide":
+    if config.explore.policy == "guide":
         config.guide_plan(world)
     from soiam_jax import sweep
     sweep.check_out_dir(out, resume=False)
@@ -96,14 +106,15 @@ def main(argv=None) -> int:
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"sweep: {seeds} seeds of {config.scene} ({config.policy} exploration, {config.explore_moves} moves), "
+    print(f"sweep: {seeds} seeds of {config.world.scene} ({config.explore.policy} exploration, "
+          f"{config.explore.moves} moves, {config.nav.navigator} navigator), "
           f"{jax.device_count()} {jax.default_backend()} device(s) -> {out}", flush=True)
     results = sweep.run(config, seeds, out, chunk=chunk, base_seed=base_seed, progress=not args.no_progress,
                         resume=resume)
     t = results["timing"]
     print(results["table"])
     print(f"compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s "
-          f"({seeds / max(t['run_s'], 1e-9):.2f} seeds/s this session)")
+          f"({seeds / max(t['run_s'], 1e-9):.2f} seeds/s)")
     print(f"results: {out / 'results.json'}, {out / 'results.csv'}; plots: {', '.join(results['plots']) or 'none'}")
     print(f"checkpoints: {out / 'checkpoints'} (soiam_jax.checkpoint.load('{out}', seed=0))")
     return 0

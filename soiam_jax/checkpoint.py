@@ -185,7 +185,8 @@ def write_config(run_dir, config: experiment.Config, extra: dict | None = None, 
     if path.exists() and not overwrite:
         old = read_config(run)
         if old != config:
-            changed = [f.name for f in dataclasses.fields(config) if getattr(old, f.name) != getattr(config, f.name)]
+            new = config.flat()
+            changed = [name for name, value in old.flat().items() if new[name] != value]
             raise ValueError(f"{path} already holds a different config (fields {', '.join(changed)} differ); "
                              "use another run directory or overwrite=True")
     _write_json_atomic(path, dict(format=FORMAT, config=dataclasses.asdict(config), extra=dict(extra or {})))
@@ -206,18 +207,15 @@ def _read_config_json(run: Path) -> dict:
 
 
 def read_config(run_dir) -> experiment.Config:
-    """The experiment Config of a run (JSON lists become tuples)."""
+    """The experiment Config of a run: the nested form, or the flat form that earlier
+    versions wrote (`Config.from_dict`); anything else is a CheckpointError naming the file."""
     run = _run_path(run_dir)
     fields = _read_config_json(run)["config"]
-    known = {f.name for f in dataclasses.fields(experiment.Config)}
-    unknown = sorted(set(fields) - known)
-    if unknown:
-        raise CheckpointError(f"{run / CONFIG_FILE}: unknown Config fields {unknown} (written by another version?)")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
     try:
-        return experiment.Config(**values)
+        return experiment.Config.from_dict(fields)
     except (TypeError, ValueError) as error:
-        raise CheckpointError(f"{run / CONFIG_FILE}: invalid config: {error}") from None
+        raise CheckpointError(f"{run / CONFIG_FILE}: invalid config ({error}); was it written by another version "
+                              "of soiam_jax?") from None
 
 
 def read_meta(run_dir) -> dict:

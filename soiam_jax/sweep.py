@@ -209,7 +209,7 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
             trace = jax.tree.map(lambda a: np.asarray(a)[0], result["trace"])
             state0 = jax.tree.map(lambda a: a[0], host["state"])
             example = {"map": jax.tree.map(lambda a: a[0], host["map"]), "seed": int(ids[0]),
-                       "positions": _cluster_positions(state0, trace, config.place_unit)}
+                       "positions": _cluster_positions(state0, trace, config.memory.place_unit)}
         if bar is not None:
             bar.update(real)
             bar.set_postfix(seeds_per_s=f"{real / seconds:.2f}")

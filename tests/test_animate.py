@@ -19,7 +19,7 @@ def _episode(baseline: bool, moves: int = 4) -> navigate.Episode:
         poses=poses, images=np.full((moves + 1, 40, 40), 0.5, np.float32),
         believed=np.full(moves + 1, 3, np.int32), expected=np.full(moves + 1, 5, np.int32),
         actions=np.zeros((moves + 1, 2), np.float32),
-        baseline_poses=walk if baseline else np.full_like(walk, np.nan))
+        baseline_poses=walk if baseline else np.full_like(walk, np.nan), baseline_success=np.bool_(False))
 
 
 def _red_pixels(frame) -> int:

@@ -20,8 +20,9 @@ from soiam_jax import checkpoint as ck
 from soiam_jax import experiment, graph, learner
 
 DIM = 8
-CONFIG = experiment.Config(place_capacity=16, action_capacity=8, assoc_capacity=16,
-                           tasks=("spawn>red", "red>blue"), guide_targets=("red", "blue"))
+CONFIG = experiment.Config().replace({"memory.place_capacity": 16, "memory.action_capacity": 8,
+                                      "memory.assoc_capacity": 16, "eval.tasks": ("spawn>red", "red>blue"),
+                                      "explore.guide_targets": ("red", "blue")})
 PARAMS = experiment.learner_params(CONFIG)
 SEEDS = np.arange(10, 16, dtype=np.int32)  # chunk 0: 10-12, chunk 1: 13-15
 
@@ -105,7 +106,7 @@ def _assert_same(a, b):
 def test_round_trip_exact(saved_run, learned):
     assert ck.completed_chunks(saved_run) == [0, 1]
     assert ck.read_config(saved_run) == CONFIG
-    assert ck.read_config(saved_run).tasks == ("spawn>red", "red>blue")
+    assert ck.read_config(saved_run).eval.tasks == ("spawn>red", "red>blue")
     assert ck.read_meta(saved_run)["chunk_size"] == 3 and ck.read_extra(saved_run) == ck.read_meta(saved_run)
     for which in (0, 1):
         expected = _chunk(learned, which)
@@ -316,7 +317,7 @@ def test_save_rejects_mistakes(run_copy, learned):
     with pytest.raises(ValueError, match="keys"):
         ck.save_chunk(run_copy, 5, dict(tree, seeds=tree["seeds"] + 50, keys=tree["keys"][:2]))
     with pytest.raises(ValueError, match="different config"):
-        ck.write_config(run_copy, dataclasses.replace(CONFIG, place_capacity=32), {})
+        ck.write_config(run_copy, CONFIG.replace({"memory.place_capacity": 32}), {})
     with pytest.raises(ValueError, match="seeds 13-15 are already saved in chunk 1"):
         ck.save_chunk(run_copy, 0, _chunk(learned, 1), overwrite=True)
     assert ck.completed_chunks(run_copy) == [0, 1]

@@ -11,17 +11,18 @@ elsewhere it is measured in results/REPORT.md and printed here, and the README s
 is low.
 """
 
-import dataclasses
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from soiam_jax import experiment, features, navigate, sweep, symbols
+from soiam_jax import experiment, features, metrics, navigate, protocols, sweep, symbols
+from soiam_jax.navigators import perception
 from soiam_jax.world import env
 
-TINY = dict(explore_moves=24, guide_leg_moves=12, nav_moves=6, queries_per_place=1)
+TINY = {"explore.moves": 24, "explore.guide_leg_moves": 12, "nav.moves": 6, "eval.queries_per_place": 1}
+GUIDED_TINY = {**TINY, "explore.policy": "guide"}
 
 
 def _check_outcomes_and_ground_truth(world, config, out):
@@ -36,24 +37,24 @@ def _check_outcomes_and_ground_truth(world, config, out):
             continue
         goal = np.asarray(world.places[words[index]][:2])
         final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
-        np.testing.assert_array_equal(m["success"][:, t], final <= config.success_radius)
-        if config.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
+        np.testing.assert_array_equal(m["success"][:, t], final <= config.eval.success_radius)
+        if config.eval.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
             walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
-            np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.success_radius)
+            np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.eval.success_radius)
         # Ended on the goal's way (paper Table 2's reading), recomputed here run by run.
         sites = {w: np.asarray(world.places[w][:2]) for w in words}
         others = [xy for xy in sites.values() if np.linalg.norm(xy - goal) >= 1e-3]
         ends = [("toward_goal", poses)]
-        if config.baseline:
+        if config.eval.baseline:
             ends.append(("baseline_toward_goal", np.asarray(out["episodes"].baseline_poses)))
         for name, path in ends:
             for seed in range(poses.shape[0]):
                 end, start = path[seed, t, -1, :2], poses[seed, t, 0, :2]
                 d = np.linalg.norm(end - goal)
-                want = d <= config.success_radius or (d <= 0.5 * np.linalg.norm(start - goal)
+                want = d <= config.eval.success_radius or (d <= 0.5 * np.linalg.norm(start - goal)
                                                       and all(d < np.linalg.norm(end - xy) for xy in others))
                 assert bool(m[name][seed, t]) == want, (name, seed, t, end)
-    if config.baseline:  # both robots start from the same state
+    if config.eval.baseline:  # both robots start from the same state
         np.testing.assert_array_equal(np.asarray(out["episodes"].baseline_poses)[..., 0, :], poses[..., 0, :])
     # Place recognition at the start, recomputed from the trace and the start image (raw features).
     assert out["trace"].encoder is None
@@ -75,7 +76,7 @@ def _check_outcomes_and_ground_truth(world, config, out):
 @pytest.fixture(scope="module")
 def exp4():
     """Experiment 4's setting in the Experiment 1 room: guided training, goals by place."""
-    config = experiment.Config(policy="guide", **TINY)
+    config = experiment.Config().replace(GUIDED_TINY)
     world, fn = experiment.compile_run(config)
     keys = jax.random.split(jax.random.key(0), 3)
     return config, world, fn, keys, fn(keys)
@@ -95,7 +96,7 @@ def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(exp4):
 
 
 def test_exp2_second_phase_continues_from_the_first():
-    config = dataclasses.replace(experiment.Config(**TINY), tasks=("one>two",))
+    config = experiment.Config().replace({**TINY, "eval.tasks": ("one>two",)})
     phase1, phase2, test_world = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2", "exp2_open"))
 
     @jax.jit
@@ -126,8 +127,9 @@ def test_exp3_commands_parse_and_words_name_map_places():
         start, goal = symbols.parse_command(command, words)
         tasks.append(f"{start}>{goal}")
     assert tasks == ["ichi>ni", "san>yon", "one>two", "three>four"]
-    config = experiment.Config(scene="exp3_symbols", policy="guide", goal_by="word", tasks=tuple(tasks),
-                               guide_targets=("one", "two", "three", "four"), **TINY)
+    config = experiment.Config().replace({**GUIDED_TINY, "world.scene": "exp3_symbols", "nav.goal_by": "word",
+                                          "eval.tasks": tuple(tasks),
+                                          "explore.guide_targets": ("one", "two", "three", "four")})
     world, fn = experiment.compile_run(config)
     out = fn(jax.random.split(jax.random.key(0), 2))
     m = _check_outcomes_and_ground_truth(world, config, out)
@@ -151,36 +153,39 @@ def _fisher_against_baseline(config, keys, label):
     return p
 
 
+@pytest.mark.statistical
 def test_exp1_guided_navigator_beats_the_random_walk():
-    """Issue 5's 'success on Exp. 1 well above a random-walk baseline measured in the same
-    test', in the best-scoring protocol (guided training of 96 moves, goals by image):
+    """Success on Exp. 1 well above a random-walk baseline measured in the same test, in
+    the best-scoring protocol (guided training of 96 moves, goals by image):
     64 seeds x 4 goals, a one-sided Fisher exact test on the true successes (ground truth)
     against the baseline run by `evaluate` on the same tasks. 64 seeds, because at the
     measured rates (7.6 % against 0.4 %, 128 seeds on one H200, results/features.json)
     32 seeds leave too few successes for the test to be robust to float rounding."""
-    config = experiment.Config(policy="guide", explore_moves=96)
+    config = experiment.Config().replace({"explore.policy": "guide", "explore.moves": 96})
     p = _fisher_against_baseline(config, sweep.seed_keys(0, np.arange(64)), "exp1 guided, 64 seeds")  # compare_features' first 64
     assert p < 0.01
 
 
+@pytest.mark.statistical
 def test_exp4_paper_protocol_beats_the_random_walk():
     """Experiment 4 (Sec. 5.6) with the options that follow the paper's text (each leg turns
     the robot around first, words bound at the boxes, failed fragments distrusted; README):
     start at the centre facing a random way, goal by room name, 32 seeds x 4 rooms, true
     successes against the random walk of the same runs, one-sided Fisher exact test.
     Measured: 32/128 against 10/128, p = 1.5e-4 (the old protocol: 1/128)."""
-    config = experiment.Config(**experiment.EXP4_PROTOCOL)
+    config = protocols.EXP4.config("full")
     p = _fisher_against_baseline(config, jax.random.split(jax.random.key(1), 32), "exp4 protocol, 32 seeds")
     assert p < 0.01
 
 
 def test_wander_walk_is_also_the_baseline_walk():
-    """`Config(walk="wander")` explores with the wander and gives the random-walk baseline
+    """`explore.walk="wander"` explores with the wander and gives the random-walk baseline
     of `evaluate` the same walk: at full speed on arcs, with 40 moves and the oracle stop, it
     reaches the blocks' places 0.3 m from the centre in about a third of the runs (measured
     10/32 here, and 10/32 after 200-move explorations with the Exp 4 options, where the
     uniform walk's baseline reached 1/32). 8 seeds x 4 places; a broken pass-through would give the uniform walk."""
-    config = experiment.Config(walk="wander", explore_moves=8, nav_moves=40, queries_per_place=1)
+    config = experiment.Config().replace({"explore.walk": "wander", "explore.moves": 8, "nav.moves": 40,
+                                          "eval.queries_per_place": 1})
     world, fn = experiment.compile_run(config)
     out = fn(sweep.seed_keys(0, np.arange(8)))
     m = _check_outcomes_and_ground_truth(world, config, out)
@@ -201,20 +206,20 @@ def test_toward_goal_on_the_symbols_arena():
              (0.20, -0.05): True,   # 0.07 from the goal, rocket 0.13
              (0.30, 0.00): True}    # past the site (a block stands there in the arena)
     for (x, y), want in cases.items():
-        got = experiment.toward_goal(jnp.asarray([x, y]), start, goal, sites, 0.1)
+        got = metrics.toward_goal(jnp.asarray([x, y]), start, goal, sites, 0.1)
         assert bool(got) == want, (x, y)
     near = jnp.asarray([0.19, 0.0])  # a start 0.06 from the goal: half way is 0.03, inside the radius
-    assert bool(experiment.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
-    assert not bool(experiment.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
-    assert not bool(experiment.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
+    assert bool(metrics.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
+    assert not bool(metrics.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
+    assert not bool(metrics.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
 
 
 def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose():
-    """`perception="oracle"` (the recognition ablation of Exp 4): before every move the
+    """`nav.perception="oracle"` (the recognition ablation of Exp 4): before every move the
     navigator's test window is the centre window of the exploration image taken nearest to
     its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed here in NumPy from the
     episode's true poses and the trace; the ground-truth metrics hold as with the camera."""
-    config = experiment.Config(policy="guide", perception="oracle", **TINY)
+    config = experiment.Config().replace({**GUIDED_TINY, "nav.perception": "oracle"})
     world, fn = experiment.compile_run(config)
     out = fn(jax.random.split(jax.random.key(0), 2))
     m = _check_outcomes_and_ground_truth(world, config, out)
@@ -226,7 +231,7 @@ def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose():
     for s, t, k in np.ndindex(poses.shape[:3]):
         pose = poses[s, t, k]
         cost = (np.linalg.norm(shots[s, :, :2] - pose[:2], axis=-1)
-                + navigate.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[s, :, 2] - pose[2])))))
+                + perception.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[s, :, 2] - pose[2])))))
         shown = np.flatnonzero((windows[s] == seen[s, t, k]).all(-1))  # the shots this view is a copy of
         assert shown.size and cost[shown].min() <= cost.min() + 1e-5, (s, t, k)
     print("oracle tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))

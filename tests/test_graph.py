@@ -114,21 +114,21 @@ def test_plan_multi_with_one_source_and_target_is_plan():
 
 
 def test_a_distrusted_fragment_is_avoided_unless_it_is_the_only_way():
-    """The navigator's replanning after a failed fragment (`navigate._distrusted`): on a
+    """The navigator's replanning after a failed fragment (`navigators.paper.distrusted`): on a
     known graph, 0->1->3 is shortest; with 0->1 penalised the plan goes 0->2->4->3; with
     the detour removed it takes 0->1 again (penalised, not deleted)."""
-    from soiam_jax import navigate
+    from soiam_jax.navigators import paper
     inf = np.inf
     cost = np.full((5, 5), inf, np.float32)
     for i, j in [(0, 1), (1, 3), (0, 2), (2, 4), (4, 3)]:
         cost[i, j] = 1.0
     the_map = graph.Map(cost=jnp.asarray(cost), assoc_index=jnp.zeros((5, 5), jnp.int32),
                         support=jnp.ones((5, 5), jnp.int32), action=jnp.zeros((5, 5, 2)), places=jnp.ones(5, bool))
-    none = jnp.full((navigate.FAILED_EDGES, 2), 5, jnp.int32)
+    none = jnp.full((paper.FAILED_EDGES, 2), 5, jnp.int32)
     failed = none.at[0].set(jnp.array([0, 1]))
     path = lambda m: [int(n) for n in np.asarray(graph.plan(m, 0, 3).nodes) if n >= 0]
-    assert path(navigate._distrusted(the_map, none, 10.0)) == [0, 1, 3]
-    assert path(navigate._distrusted(the_map, failed, 10.0)) == [0, 2, 4, 3]
+    assert path(paper.distrusted(the_map, none, 10.0)) == [0, 1, 3]
+    assert path(paper.distrusted(the_map, failed, 10.0)) == [0, 2, 4, 3]
     no_detour = dataclasses.replace(the_map, cost=the_map.cost.at[2, 4].set(inf))
-    assert path(navigate._distrusted(no_detour, failed, 10.0)) == [0, 1, 3]
-    assert path(navigate._distrusted(the_map, failed, 0.0)) == [0, 1, 3]  # penalty 0: the paper's replanning
+    assert path(paper.distrusted(no_detour, failed, 10.0)) == [0, 1, 3]
+    assert path(paper.distrusted(the_map, failed, 0.0)) == [0, 1, 3]  # penalty 0: the paper's replanning

@@ -10,9 +10,10 @@ import pytest
 import soiam_jax as sj
 from soiam_jax import checkpoint, encoder, experiment, navigate, sweep
 
-CONFIG = experiment.Config(features="learned", encoder_steps=30, encoder_dim=16, explore_moves=10, nav_moves=4,
-                           queries_per_place=1, place_capacity=96, assoc_capacity=96,
-                           tasks=("spawn>camera", "spawn>rocket"))
+CONFIG = experiment.Config().replace({
+    "memory.features": "learned", "memory.encoder_steps": 30, "memory.encoder_dim": 16, "explore.moves": 10,
+    "nav.moves": 4, "eval.queries_per_place": 1, "memory.place_capacity": 96, "memory.assoc_capacity": 96,
+    "eval.tasks": ("spawn>camera", "spawn>rocket")})
 
 
 @pytest.fixture(scope="module")
@@ -75,9 +76,9 @@ def test_encoder_checkpoint_round_trip_and_reuse(learned_run, tmp_path):
 
 
 def test_raw_config_rejects_an_encoder():
-    config = experiment.Config(explore_moves=2)
+    config = experiment.Config().replace({"explore.moves": 2})
     with pytest.raises(ValueError, match="features is 'raw'"):
         experiment.explore(experiment.load_world(config), config, jax.random.key(0), experiment.init_state(config),
                            encoder={"w0": jnp.zeros((576, 4))})
     with pytest.raises(ValueError, match="features must be one of raw, learned"):
-        experiment.Config(features="cnn")
+        experiment.Config().replace({"memory.features": "cnn"})

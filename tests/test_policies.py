@@ -78,8 +78,10 @@ def test_guide_turns_the_robot_once_around_before_leaving_the_centre():
     full circle in the guide's direction (clockwise for box one) at `guide_spin` before the
     robot leaves the centre, and the leg still ends at the box's place."""
     from soiam_jax import experiment
-    config = experiment.Config(scene="exp3_symbols", policy="guide", guide_targets=("one",), explore_moves=32,
-                               guide_leg_moves=32, guide_turn_around=True, guide_spin=0.2)
+    config = experiment.Config().replace({"world.scene": "exp3_symbols", "explore.policy": "guide",
+                                          "explore.guide_targets": ("one",), "explore.moves": 32,
+                                          "explore.guide_leg_moves": 32, "explore.guide_turn_around": True,
+                                          "explore.guide_spin": 0.2})
     world = experiment.load_world(config)
     seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(3))
     poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
@@ -138,15 +140,15 @@ def test_wander_drives_ahead_turns_away_when_blocked_and_covers_the_arena():
 
 
 def test_experiment_rollout_uses_the_configured_walk():
-    """`Config(walk="wander")` explores with `wander_action` (checked on the rollout's own
+    """`explore.walk="wander"` explores with `wander_action` (checked on the rollout's own
     true poses); the default stays the uniform walk."""
     from soiam_jax import experiment
     for walk in ("wander", "uniform"):
-        config = experiment.Config(walk=walk, explore_moves=24)
+        config = experiment.Config().replace({"explore.walk": walk, "explore.moves": 24})
         world = experiment.load_world(config)
         seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
         poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
         if walk == "wander":
-            _wander_rule_holds(poses[:-1], actions, poses[1:], config.wander_steer)
+            _wander_rule_holds(poses[:-1], actions, poses[1:], config.explore.wander_steer)
         else:
             assert (actions.max(-1) < 0.999).any() and actions.mean() < 0.5

@@ -1,27 +1,32 @@
-"""scripts/reproduce.py's configurations: its own settings, then the user's --set, which wins
-(no compilation here; the experiments themselves are tested in test_experiments.py)."""
+"""The reproduction's configurations (soiam_jax.report.configs): its own settings, then the
+user's --set, which wins (no compilation here; the experiments themselves are tested in
+test_experiments.py); and scripts/reproduce.py as a thin command line over the package."""
 
 import importlib.util
+import json
 import pathlib
 
 import pytest
 
 from soiam_jax import experiment
+from soiam_jax.report import run
+from soiam_jax.report.configs import build_configs
+from soiam_jax.report.paper import EXPERIMENTS, SIZES
 
 SCRIPT = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "reproduce.py"
 
 
 @pytest.fixture(scope="module")
-def reproduce():
+def script():
     spec = importlib.util.spec_from_file_location("reproduce_script", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def test_script_settings_and_the_exp4_protocol(reproduce):
-    sizes = reproduce.SIZES["full"]
-    configs, worlds = reproduce.build_configs(reproduce.EXPERIMENTS, sizes, quick=False)
+def test_script_settings_and_the_exp4_protocol():
+    sizes = SIZES["full"]
+    configs, worlds = build_configs(EXPERIMENTS, sizes, quick=False)
     assert configs["exp1"].explore_moves == sizes["exp1"] and configs["exp1_40"].explore_moves == 39
     assert configs["exp2"].explore_moves == sizes["exp2"] and configs["exp3"].explore_moves == sizes["exp3"]
     assert configs["exp3"].tasks == ("ichi>ni", "san>yon", "one>two", "three>four")
@@ -31,24 +36,45 @@ def test_script_settings_and_the_exp4_protocol(reproduce):
     assert set(worlds) == {"exp1", "exp2_phase1", "exp2_phase2", "exp2_open", "exp3", "exp4"}
 
 
-def test_set_explore_moves_reaches_every_experiment(reproduce):
+def test_set_explore_moves_reaches_every_experiment():
     """`--set explore_moves=N` used to be overwritten for Exp 4 by the script's own legs."""
-    configs, _ = reproduce.build_configs(("exp1", "exp4"), reproduce.SIZES["quick"], quick=True,
-                                         overrides=["explore_moves=160"])
+    configs, _ = build_configs(("exp1", "exp4"), SIZES["quick"], quick=True, overrides=["explore_moves=160"])
     assert configs["exp1"].explore_moves == 160
     assert configs["exp4"].explore_moves == 160
     assert configs["exp4"].num_images == (160 // 32) * 33  # 5 legs of 32 moves
 
 
-def test_guide_leg_moves_alone_keeps_the_number_of_legs(reproduce):
-    configs, _ = reproduce.build_configs(("exp4",), reproduce.SIZES["quick"], quick=True,
-                                         overrides=["guide_leg_moves=40"])
-    assert configs["exp4"].explore_moves == reproduce.SIZES["quick"]["exp4_legs"] * 40
+def test_guide_leg_moves_alone_keeps_the_number_of_legs():
+    configs, _ = build_configs(("exp4",), SIZES["quick"], quick=True, overrides=["guide_leg_moves=40"])
+    assert configs["exp4"].explore_moves == SIZES["quick"]["exp4_legs"] * 40
 
 
 @pytest.mark.parametrize("override, message", [("explore_moves=many", "needs a int"),
                                                ("no_such_field=1", "expected key=value"),
                                                ("tasks=spawn>nowhere", "not 'spawn'")])
-def test_bad_overrides_are_errors_naming_them(reproduce, override, message):
+def test_bad_overrides_are_errors_naming_them(override, message):
     with pytest.raises(ValueError, match=message):
-        reproduce.build_configs(("exp1", "exp4"), reproduce.SIZES["quick"], quick=True, overrides=[override])
+        build_configs(("exp1", "exp4"), SIZES["quick"], quick=True, overrides=[override])
+
+
+def test_the_script_is_a_thin_command_line(script):
+    assert script.build_configs is build_configs
+    assert len(SCRIPT.read_text().splitlines()) <= 300
+    args = script.parse(["--quick", "--only", "exp1,exp4", "--set", "nav_moves=30", "--no-gif"])
+    assert args.quick and args.only == "exp1,exp4" and args.set == ["nav_moves=30"] and args.no_gif
+    assert script.main(["--only", "exp5", "--out", "/nonexistent-unused"]) == 2
+
+
+def test_report_only_needs_results_and_rewrites_the_report(script, tmp_path, capsys):
+    assert script.main(["--report-only", "--out", str(tmp_path)]) == 2
+    assert "--report-only needs" in capsys.readouterr().err
+    saved = pathlib.Path(__file__).resolve().parent.parent / "results" / "results.json"
+    if not saved.exists():
+        pytest.skip("no committed results/results.json")
+    (tmp_path / "results.json").write_text(saved.read_text())
+    assert script.main(["--report-only", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "REPORT.md").read_text()
+    assert text.startswith("# Reproduction of Tangruamsub et al.") and "## Timings" in text
+    for word in ("session", "issue ", "device tool"):
+        assert word not in text, word
+    assert text == run.rewrite_report(tmp_path, json.loads(saved.read_text()))

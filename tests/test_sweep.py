@@ -14,7 +14,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SWEEP = [sys.executable, str(ROOT / "scripts" / "sweep.py")]
-TINY = ["--quick", "--set", "explore_moves=12", "--set", "nav_moves=4", "--set", "queries_per_place=1",
+TINY = ["--quick", "--set", "explore.moves=12", "--set", "nav.moves=4", "--set", "eval.queries_per_place=1",
         "--no-progress"]
 
 
@@ -40,9 +40,12 @@ def cache(tmp_path_factory):
 @pytest.mark.parametrize("args, message", [
     (["--seeds", "0"], "--seeds must be at least 1"),
     (["--scene", "no_such_arena"], "scene 'no_such_arena' not found"),
-    (["--set", "colour=blue"], "expected key=value with key one of"),
-    (["--set", "explore_moves=many"], "explore_moves needs a int"),
-    (["--set", "policy=teleport"], "policy must be one of"),
+    (["--set", "colour=blue"], "expected group.field=value with group one of"),
+    (["--set", "sigma=2"], "did you mean nav.sigma"),
+    (["--protocol", "exp2"], "learns in 2 phases, the sweep in one"),
+    (["--protocol", "exp9"], "unknown protocol 'exp9'"),
+    (["--set", "explore.moves=many"], "explore.moves needs a int"),
+    (["--set", "explore.policy=teleport"], "explore.policy must be one of"),
     (["--tasks", "spawn>kitchen"], "'kitchen' is not 'spawn', 'train:K' or a place"),
     (["--chunk", "0"], "--chunk must be at least 1"),
 ])

@@ -60,17 +60,31 @@ def _site_pose(model, site):
     return float(x), float(y), float(2 * np.arctan2(z, w))
 
 
-def load_world(scene: str | pathlib.Path, **options) -> World:
-    """Load an arena by name (a file in scenes/) or path, checking DESIGN.md's conventions:
-    an `epuck` body with an `eye` camera, at least one `place_<word>` site. Errors name the
-    file and the problem. `options` are `World` fields, and `texture_filter` for the camera
-    (`camera.make_camera`)."""
+def scene_path(scene: str | pathlib.Path) -> pathlib.Path:
+    """The MJCF file of a scene name (a file in scenes/) or path; ValueError if missing."""
     path = pathlib.Path(scene)
     if not path.suffix:
         path = SCENES / f"{scene}.xml"
     if not path.exists():
         known = sorted(p.stem for p in SCENES.glob("*.xml") if p.stem != "epuck")
         raise ValueError(f"scene {scene!r} not found (looked for {path}); scenes: {', '.join(known)}")
+    return path
+
+
+def place_names(scene: str | pathlib.Path) -> tuple[str, ...]:
+    """The place words of a scene (its `place_<word>` sites, in file order), without
+    building the MJX model."""
+    model = mujoco.MjModel.from_xml_path(str(scene_path(scene)))
+    names = [model.site(i).name for i in range(model.nsite)]
+    return tuple(n[len("place_"):] for n in names if n.startswith("place_"))
+
+
+def load_world(scene: str | pathlib.Path, **options) -> World:
+    """Load an arena by name (a file in scenes/) or path, checking the scene conventions (docs/design.md):
+    an `epuck` body with an `eye` camera, at least one `place_<word>` site. Errors name the
+    file and the problem. `options` are `World` fields, and `texture_filter` for the camera
+    (`camera.make_camera`)."""
+    path = scene_path(scene)
     model = mujoco.MjModel.from_xml_path(str(path))
     names = [model.site(i).name for i in range(model.nsite)]
     problems = []

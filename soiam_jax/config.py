@@ -1,0 +1,341 @@
+"""The experiment's static configuration, in five typed groups (docs/design.md, "Configuration").
+
+    Config(world=WorldConfig(...), explore=ExploreConfig(...), memory=MemoryConfig(...),
+           nav=NavConfig(...), eval=EvalConfig(...))
+
+Each group is a frozen (hashable) dataclass validated where it is defined: `Literal` fields
+accept only their listed values, counts must be at least 1, and so on, each failure a
+one-line `ValueError`. `Config.with_overrides(["nav.sigma=3"])` applies the CLI's dotted
+`--set` assignments with each field's type; `Config.from_dict` reads the nested form that
+`dataclasses.asdict` writes and the flat form of earlier versions' `config.json`.
+Defaults are the sweep's: Experiment 1's arena, the random walk, the paper's navigator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from typing import Literal
+
+Policy = Literal["random", "guide"]
+Walk = Literal["uniform", "wander"]
+TextureFilter = Literal["nearest", "mip"]
+Features = Literal["raw", "learned"]
+Rules = Literal["soinn", "literal"]
+PlaceUnit = Literal["cluster", "node"]
+GoalBy = Literal["image", "word"]
+WordBinding = Literal["visit", "views"]
+Perception = Literal["camera", "oracle"]
+Navigator = Literal["paper"]
+
+
+def _check(group, *, at_least_one=(), positive=(), non_negative=(), fractions=()) -> list[str]:
+    """Problems of one group: `Literal` membership from the annotations, then the ranges."""
+    problems = []
+    hints = typing.get_type_hints(type(group))
+    for f in dataclasses.fields(group):
+        allowed = typing.get_args(hints[f.name]) if typing.get_origin(hints[f.name]) is Literal else ()
+        if allowed and getattr(group, f.name) not in allowed:
+            problems.append(f"{f.name} must be one of {', '.join(allowed)}, got {getattr(group, f.name)!r}")
+    problems += [f"{n} must be at least 1, got {getattr(group, n)}" for n in at_least_one if getattr(group, n) < 1]
+    problems += [f"{n} must be positive, got {getattr(group, n)}" for n in positive if not getattr(group, n) > 0]
+    problems += [f"{n} must be finite and >= 0, got {getattr(group, n)}" for n in non_negative
+                 if not 0 <= getattr(group, n) < math.inf]
+    problems += [f"{n} is a fraction of full wheel speed in [0, 1], got {getattr(group, n)}" for n in fractions
+                 if not 0.0 <= getattr(group, n) <= 1.0]
+    return problems
+
+
+def _tuple_of_words(group, name: str) -> None:
+    """Tuples may be given as comma-separated strings (the CLI's form)."""
+    value = getattr(group, name)
+    words = value.split(",") if isinstance(value, str) else value
+    object.__setattr__(group, name, tuple(str(v).strip() for v in words if str(v).strip()))
+
+
+def _raise(problems: list[str], group: str) -> None:
+    """One ValueError naming every problem by its dotted field (`nav.moves must be ...`)."""
+    if problems:
+        raise ValueError("; ".join(f"{group}.{p}" for p in problems))
+
+
+@dataclasses.dataclass(frozen=True)
+class WorldConfig:
+    """The arena and its sensing noise (Sec. 5.1)."""
+
+    scene: str = "exp1_blocks"  # a scene of scenes/ or an MJCF path
+    action_seconds: float = 0.5  # one move holds the wheel speeds this long
+    image_noise: float = 0.02  # std of additive noise on [0, 1] pixels
+    action_noise: float = 0.0
+    image_blur: float = 0.0  # Gaussian smoothing (std, pixels) of every image; 0: the paper's raw pixels
+    texture_filter: TextureFilter = "nearest"  # one texel per ray, or "mip" (anti-aliased)
+
+    def __post_init__(self):
+        _raise(_check(self, positive=("action_seconds",), non_negative=("image_noise", "action_noise", "image_blur")), "world")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExploreConfig:
+    """How the robot explores (Sec. 5.2 random walk; Sec. 5.6 guide)."""
+
+    moves: int = 60  # the paper's Experiment 1 took 40 images
+    policy: Policy = "random"
+    walk: Walk = "uniform"  # (L, R) uniform in [-1, 1]², or full speed on random arcs (also the baseline's walk)
+    wander_steer: float = 0.3  # the wander's largest wheel slow-down on an arc
+    guide_targets: tuple = ()  # guided legs visit these places in turn; () = every place
+    guide_leg_moves: int = 12  # moves per guided leg, each from the centre
+    guide_arrive: float = 0.035  # a leg stops this close (m) to the place's site (> half a move)
+    guide_turn_around: bool = False  # each leg first turns the robot once around at the centre (Sec. 5.6)
+    guide_spin: float = 1.0  # the guide's turning speed, a fraction of full wheel speed
+
+    def __post_init__(self):
+        _tuple_of_words(self, "guide_targets")
+        problems = _check(self, at_least_one=("moves", "guide_leg_moves"), positive=("guide_arrive", "guide_spin"),
+                          fractions=("wander_steer", "guide_spin"))
+        if self.policy == "guide" and self.moves < self.guide_leg_moves:
+            problems.append("moves must be at least guide_leg_moves with the guide policy")
+        _raise(problems, "explore")
+
+
+@dataclasses.dataclass(frozen=True)
+class MemoryConfig:
+    """The input layer and the two SOIAM memory layers (Sec. 4.1) with the associative layer."""
+
+    features: Features = "raw"  # raw 24x24 windows (the paper) or a learned encoder
+    encoder_steps: int = 500  # Adam steps of the learned encoder, on each seed's own exploration
+    encoder_dim: int = 32  # its feature dimension (the memory layer's dimension follows it)
+    windows: int = 20  # training sub-images per image (Sec. 5.2)
+    window_spread: int = -1  # windows within this many pixels of the centre; -1: anywhere (the paper)
+    train_centre: bool = False  # the first training window is the centre one (the test feature)
+    rules: Rules = "soinn"  # Params.soinn() or the paper's literal rules
+    place_unit: PlaceUnit = "node"  # places of the map: memory clusters (the paper) or single nodes
+    age_max: int = 50
+    et_max: int = 1_000_000  # no node deletion: deleting isolated nodes drops their associations
+    place_capacity: int = 512
+    action_capacity: int = 64
+    assoc_capacity: int = 512
+    age_threshold: int = 1
+
+    def __post_init__(self):
+        _raise(_check(self, at_least_one=("windows", "place_capacity", "action_capacity", "assoc_capacity",
+                                          "age_max", "et_max", "encoder_steps", "encoder_dim")), "memory")
+
+    @property
+    def feature_dim(self) -> int:
+        """The memory layer's input dimension: 24 × 24 raw pixels or the encoder's output."""
+        return 576 if self.features == "raw" else self.encoder_dim
+
+
+@dataclasses.dataclass(frozen=True)
+class NavConfig:
+    """Goals and closed-loop navigation (Sec. 4.3.2, 5.5); options other than the paper's are off."""
+
+    navigator: Navigator = "paper"  # the navigator that decides each move (soiam_jax.navigators)
+    moves: int = 20  # the move budget of one task
+    sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
+    goal_by: GoalBy = "image"  # goals given as the image seen at the place, or as its word
+    word_binding: WordBinding = "views"  # words bound to views shown with them, or to images taken there
+    perception: Perception = "camera"  # or "oracle": the exploration view nearest the true pose (ablation)
+    failure_penalty: float = 0.0  # extra cost of a fragment seen to fail, when replanning (0: the paper)
+    hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
+    goal_hypotheses: int = 1  # goal places: the k nearest nodes of the goal image (1 = the paper)
+    localize_on_map: bool = True  # localize among nodes of map places only (not the paper)
+    image_noise: float = -1.0  # image noise while navigating; negative: the same as exploring
+    brightness: float = 0.0  # gray-level offset of every image while navigating (a lighting change)
+
+    def __post_init__(self):
+        problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"), positive=("sigma",),
+                          non_negative=("failure_penalty",))
+        if not -1.0 <= self.brightness <= 1.0:
+            problems.append(f"brightness must be in [-1, 1], got {self.brightness}")
+        _raise(problems, "nav")
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    """The tasks and how they are scored from ground truth (soiam_jax.metrics)."""
+
+    tasks: tuple = ()  # "start>goal": start "spawn", a place word or "train:K"; () = spawn to every place
+    success_radius: float = 0.1  # a quarter of the spacing of neighbouring places
+    start_jitter: float = 0.02
+    queries_per_place: int = 4
+    baseline: bool = True  # also run the random-walk baseline on every task
+
+    def __post_init__(self):
+        _tuple_of_words(self, "tasks")
+        _raise(_check(self, at_least_one=("queries_per_place",), positive=("success_radius",),
+                      non_negative=("start_jitter",)), "eval")
+
+
+GROUPS = {"world": WorldConfig, "explore": ExploreConfig, "memory": MemoryConfig, "nav": NavConfig,
+          "eval": EvalConfig}
+
+# Flat field names of earlier versions' config.json -> dotted names (read by `Config.from_dict`).
+LEGACY_NAMES = {
+    **{n: f"world.{n}" for n in ("scene", "action_seconds", "image_noise", "action_noise", "image_blur",
+                                 "texture_filter")},
+    "explore_moves": "explore.moves",
+    **{n: f"explore.{n}" for n in ("policy", "walk", "wander_steer", "guide_targets", "guide_leg_moves",
+                                   "guide_arrive", "guide_turn_around", "guide_spin")},
+    **{n: f"memory.{n}" for n in ("features", "encoder_steps", "encoder_dim", "windows", "window_spread",
+                                  "train_centre", "rules", "place_unit", "age_max", "et_max", "place_capacity",
+                                  "action_capacity", "assoc_capacity", "age_threshold")},
+    "nav_moves": "nav.moves", "nav_image_noise": "nav.image_noise", "nav_brightness": "nav.brightness",
+    **{n: f"nav.{n}" for n in ("sigma", "goal_by", "word_binding", "perception", "failure_penalty",
+                               "hypotheses", "goal_hypotheses", "localize_on_map")},
+    **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "queries_per_place", "baseline")},
+}
+
+
+def _parse(text: str, current):
+    """`text` as the type of the field's `current` value."""
+    if isinstance(current, bool):
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError("expected true or false")
+        return text.lower() in ("true", "1")
+    if isinstance(current, int):
+        return int(text)
+    if isinstance(current, float):
+        value = float(text)
+        if not math.isfinite(value):
+            raise ValueError("not finite")
+        return value
+    return text
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """Everything one experiment needs; static (hashable), so it is closed over, never traced."""
+
+    world: WorldConfig = WorldConfig()
+    explore: ExploreConfig = ExploreConfig()
+    memory: MemoryConfig = MemoryConfig()
+    nav: NavConfig = NavConfig()
+    eval: EvalConfig = EvalConfig()
+
+    def __post_init__(self):
+        for name, kind in GROUPS.items():
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"Config.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+
+    def replace(self, values: typing.Mapping[str, typing.Any]) -> "Config":
+        """A copy with dotted fields (`{"nav.sigma": 3.0}`) replaced; each group is validated again."""
+        groups = {name: {} for name in GROUPS}
+        for path, value in values.items():
+            group, _, field = path.partition(".")
+            if group not in GROUPS or field not in {f.name for f in dataclasses.fields(GROUPS[group])}:
+                raise ValueError(f"unknown config field {path!r}{_suggest(path)}")
+            groups[group][field] = value
+        return Config(**{name: dataclasses.replace(getattr(self, name), **changes) if changes else getattr(self, name)
+                         for name, changes in groups.items()})
+
+    def with_overrides(self, assignments: typing.Iterable[str]) -> "Config":
+        """`group.field=value` strings (the CLI's --set) applied with each field's type; a bad
+        key or value is a one-line ValueError naming it."""
+        changes = {}
+        for item in assignments:
+            path, sep, text = item.partition("=")
+            path = path.strip()
+            group, _, field = path.partition(".")
+            fields = {f.name for f in dataclasses.fields(GROUPS[group])} if group in GROUPS else set()
+            if not sep or field not in fields:
+                raise ValueError(f"--set {item!r}: expected group.field=value with group one of "
+                                 f"{', '.join(GROUPS)}{_suggest(path)}")
+            current = getattr(getattr(self, group), field)
+            try:
+                changes[path] = _parse(text, current)
+            except ValueError as error:
+                raise ValueError(f"--set {item!r}: {path} needs a {type(current).__name__} ({error})") from None
+        return self.replace(changes)
+
+    @classmethod
+    def from_dict(cls, data: typing.Mapping[str, typing.Any]) -> "Config":
+        """A Config from `dataclasses.asdict` output (JSON lists become tuples), or from the
+        flat field names of earlier versions (`LEGACY_NAMES`). Unknown names are a ValueError."""
+        def tuples(v):
+            return tuple(v) if isinstance(v, list) else v
+
+        if any(name in GROUPS for name in data):
+            unknown = sorted(set(data) - set(GROUPS))
+            if unknown:
+                raise ValueError(f"unknown config groups {unknown}")
+            flat = {}
+            for group, fields in data.items():
+                if not isinstance(fields, typing.Mapping):
+                    raise ValueError(f"config group {group!r} must be an object, got {type(fields).__name__}")
+                flat.update({f"{group}.{k}": tuples(v) for k, v in fields.items()})
+            return cls().replace(flat)
+        unknown = sorted(set(data) - set(LEGACY_NAMES))
+        if unknown:
+            raise ValueError(f"unknown config fields {unknown}")
+        return cls().replace({LEGACY_NAMES[k]: tuples(v) for k, v in data.items()})
+
+    def flat(self) -> dict:
+        """{"group.field": value} of every field (for tables and comparisons)."""
+        return {f"{g}.{f.name}": getattr(getattr(self, g), f.name) for g in GROUPS
+                for f in dataclasses.fields(GROUPS[g])}
+
+    @property
+    def feature_dim(self) -> int:
+        return self.memory.feature_dim
+
+    @property
+    def num_images(self) -> int:
+        """Images an exploration takes: one per move plus one at the start of each leg."""
+        e = self.explore
+        if e.policy == "random":
+            return e.moves + 1
+        return (e.moves // e.guide_leg_moves) * (e.guide_leg_moves + 1)
+
+    def tasks_for(self, world) -> tuple:
+        """The tasks as ((kind, index), (kind, index)) start/goal pairs, checked against the
+        world's places. A token is "spawn" (start only), a place word, or "train:K", the
+        K-th image of the exploration (the paper's Fig. 12 goals: the 40th and 100th
+        training images)."""
+        words = tuple(world.places)
+        tasks = self.eval.tasks or tuple(f"spawn>{p}" for p in words)
+        return tuple(_task(task, words, self.num_images) for task in tasks)
+
+    def guide_plan(self, world) -> tuple:
+        """The guide's targets (every place by default), checked against the world's places."""
+        targets = self.explore.guide_targets or tuple(world.places)
+        for word in targets:
+            if word not in world.places:
+                raise ValueError(f"guide target {word!r} is not a place (places: {', '.join(world.places)})")
+        return targets
+
+
+def _task(task: str, words: tuple, num_images: int) -> tuple:
+    start, sep, goal = task.partition(">")
+    if not sep:
+        raise ValueError(f"task {task!r}: expected 'start>goal'")
+    ends = []
+    for token in (start.strip(), goal.strip()):
+        if token == "spawn":
+            ends.append(("spawn", 0))
+        elif token.startswith("train:"):
+            try:
+                k = int(token[len("train:"):])
+            except ValueError:
+                k = -1
+            if not 0 <= k < num_images:
+                raise ValueError(f"task {task!r}: {token!r} needs 0 <= K < {num_images} "
+                                 f"(the exploration takes {num_images} images)")
+            ends.append(("train", k))
+        elif token in words:
+            ends.append(("place", words.index(token)))
+        else:
+            raise ValueError(f"task {task!r}: {token!r} is not 'spawn', 'train:K' or a place of "
+                             f"this scene (places: {', '.join(words)})")
+    if ends[1][0] == "spawn":
+        raise ValueError(f"task {task!r}: the goal must be a place or a training image")
+    return tuple(ends)
+
+
+def _suggest(path: str) -> str:
+    """' (did you mean nav.sigma?)' for a flat name of earlier versions, else ''."""
+    name = path.rpartition(".")[2]
+    if path in LEGACY_NAMES or name in LEGACY_NAMES:
+        return f" (did you mean {LEGACY_NAMES.get(path, LEGACY_NAMES.get(name))}?)"
+    return ""

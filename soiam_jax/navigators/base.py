@@ -1,0 +1,70 @@
+"""The interface every navigator implements, and the record it leaves (paper Sec. 4.3.2, Fig. 4).
+
+A navigator is a pytree (its arrays are leaves, its settings static) with three pure methods:
+
+    carry = nav.init(key)                       # before the first image
+    carry, decision = nav.decide(carry, image)  # after each camera image [H, W]
+    summary = nav.summary(carry)                # outcome, moves, replans, first plan
+
+`decide` reads only the image and the navigator's own memories (what exploration learned:
+`Knowledge`), never the simulator's pose. `navigate.run` drives any navigator in the
+simulator in one `lax.scan`; pieces (perception, filters, execution) compose by wrapping.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+import jax
+
+from soiam_jax import graph, memory
+
+Array = jax.Array
+
+RUNNING, REACHED, NO_PATH, LOST, OUT_OF_MOVES = 0, 1, 2, 3, 4
+OUTCOMES = ("running", "reached", "no_path", "lost", "out_of_moves")
+
+
+def pytree_dataclass(static: tuple[str, ...] = ()):
+    """A frozen dataclass registered as a pytree: fields named in `static` are metadata
+    (hashable settings, part of the compiled program), the others leaves."""
+    def wrap(cls):
+        cls = dataclasses.dataclass(frozen=True)(cls)
+        names = [f.name for f in dataclasses.fields(cls)]
+        return jax.tree_util.register_dataclass(cls, data_fields=[n for n in names if n not in static],
+                                                meta_fields=list(static))
+    return wrap
+
+
+@pytree_dataclass()
+class Knowledge:
+    """Everything a navigator may read: what the robot learned while exploring."""
+
+    places: memory.MemoryState  # the image memory layer
+    labels: Array  # [C] int32 the map place of every memory node (`memory.place_labels`)
+    the_map: graph.Map  # the topological map (Sec. 4.3.1)
+    among: Array | None  # [C] bool nodes localization may pick (`localize.on_map`), None: all
+    encoder: dict | None  # the learned input layer, None for raw pixel windows
+
+
+@pytree_dataclass()
+class Decision:
+    """One move's decision: the action, whether to move at all, and what the robot believed."""
+
+    action: Array  # [2] wheel speeds (0 once the run has ended)
+    go: Array  # bool: execute the action (False once the run has ended)
+    believed: Array  # int32 the place the robot believes it is at (-1 off the map)
+    expected: Array  # int32 the place its plan expected there (-1 none)
+
+
+class Navigator(typing.Protocol):
+    """What `navigate.run` needs of a navigator (module doc)."""
+
+    max_moves: int
+
+    def init(self, key: Array) -> typing.Any: ...
+
+    def decide(self, carry: typing.Any, image: Array) -> tuple[typing.Any, Decision]: ...
+
+    def summary(self, carry: typing.Any) -> dict: ...

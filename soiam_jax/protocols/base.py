@@ -1,0 +1,83 @@
+"""A protocol: one of the paper's experiments as data (scenes, phases, exploration, tasks, settings).
+
+`Protocol.config(mode, overrides)` gives the experiment's `Config`: the protocol's dotted
+`settings` over the defaults, its exploration size for the mode ("full" or "quick"), its
+tasks (commands parsed into tasks, a goal `*` expanded to every place of the scene), then
+the user's `--set` overrides, which win. Guided protocols size their exploration in legs,
+so overriding `explore.guide_leg_moves` keeps the number of legs; overriding
+`explore.moves` sets it outright.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+
+from soiam_jax.config import Config
+
+MODES = ("full", "quick")
+
+
+def _frozen(mapping) -> types.MappingProxyType:
+    return types.MappingProxyType(dict(mapping))
+
+
+@dataclasses.dataclass(frozen=True)
+class Protocol:
+    """One experiment of the paper (Sec. 5), declared."""
+
+    name: str  # "exp4"
+    title: str  # one line for tables and reports
+    section: str  # where the paper describes it
+    settings: typing.Mapping[str, typing.Any]  # dotted Config fields over the defaults
+    explore_moves: typing.Mapping[str, int] = dataclasses.field(default_factory=dict)  # mode -> moves (random walk) ...
+    guide_legs: typing.Mapping[str, int] = dataclasses.field(default_factory=dict)  # ... or mode -> legs (guide)
+    tasks: typing.Mapping[str, tuple] = dataclasses.field(default_factory=dict)  # mode -> "start>goal" tasks; goal "*": every place
+    commands: tuple = ()  # spoken commands parsed into tasks (`symbols.parse_command`, Sec. 5.5)
+    phases: tuple = ()  # scenes explored in turn, each continuing the last's memories (default: settings' scene)
+    navigate_in: str | None = None  # the arena navigated after each phase (default: the phase's own)
+    paper: typing.Mapping[str, str] = dataclasses.field(default_factory=dict)  # the paper's reference results, in words
+
+    def __post_init__(self):
+        for name in ("settings", "explore_moves", "guide_legs", "tasks", "paper"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        Config().replace(self.settings)  # a bad setting fails where the protocol is declared
+
+    @property
+    def scenes(self) -> tuple:
+        """The scenes explored, in order."""
+        return self.phases or (self.settings.get("world.scene", Config().world.scene),)
+
+    def config(self, mode: str = "full", overrides: typing.Iterable[str] = ()) -> Config:
+        """The experiment's Config for `mode`, with the user's `--set` overrides applied last."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        overrides = tuple(overrides)
+        values = dict(self.settings)
+        if mode in self.explore_moves:
+            values["explore.moves"] = self.explore_moves[mode]
+        tasks = self._tasks(mode)
+        if tasks:
+            values["eval.tasks"] = tasks
+        config = Config().replace(values).with_overrides(overrides)
+        if mode in self.guide_legs and not any(o.partition("=")[0].strip() == "explore.moves" for o in overrides):
+            config = config.replace({"explore.moves": self.guide_legs[mode] * config.explore.guide_leg_moves})
+        return config
+
+    def _tasks(self, mode: str) -> tuple:
+        tasks = tuple(self.tasks.get(mode, ()))
+        if not (self.commands or any(t.partition(">")[2].strip() == "*" for t in tasks)):
+            return tasks
+        from soiam_jax import symbols
+        from soiam_jax.world import env
+
+        places = env.place_names(self.scenes[0])
+        out = []
+        for task in tasks:
+            start, _, goal = task.partition(">")
+            out += [f"{start.strip()}>{p}" for p in places] if goal.strip() == "*" else [task]
+        for command in self.commands:
+            start, goal = symbols.parse_command(command, places)
+            out.append(f"{start}>{goal}")
+        return tuple(out)

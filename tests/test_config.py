@@ -1,0 +1,71 @@
+"""The nested configuration and the protocols: validation, overrides, legacy files, the
+experiments as data. No simulation."""
+
+import dataclasses
+import json
+
+import pytest
+
+from soiam_jax import checkpoint, protocols
+from soiam_jax.config import GROUPS, LEGACY_NAMES, Config
+
+
+def test_dotted_overrides_are_typed_and_validated_per_group():
+    config = Config().with_overrides(["nav.sigma=2", "explore.policy=guide", "eval.tasks=spawn>one, one>two",
+                                      "eval.baseline=false", "memory.windows=5"])
+    assert config.nav.sigma == 2.0 and isinstance(config.nav.sigma, float)
+    assert config.explore.policy == "guide" and config.eval.tasks == ("spawn>one", "one>two")
+    assert config.eval.baseline is False and config.memory.windows == 5
+    assert Config() == Config() and hash(Config()) == hash(Config())  # static: closed over by jit
+    for bad, message in ((["sigma=2"], "did you mean nav.sigma"), (["nav.sigma"], "expected group.field=value"),
+                         (["nav.colour=1"], "group one of world, explore"), (["nav.moves=two"], "needs a int"),
+                         (["nav.sigma=inf"], "not finite"), (["eval.baseline=maybe"], "true or false"),
+                         (["nav.goal_by=smell"], "nav.goal_by must be one of image, word"),
+                         (["nav.moves=0"], "nav.moves must be at least 1"),
+                         (["explore.policy=guide", "explore.moves=3"], "at least guide_leg_moves"),
+                         (["world.image_noise=-1"], "world.image_noise must be finite and >= 0")):
+        with pytest.raises(ValueError, match=message):
+            Config().with_overrides(bad)
+
+
+def test_every_field_has_one_legacy_name_and_round_trips_through_json():
+    dotted = {f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)} - {"nav.navigator"}
+    assert set(LEGACY_NAMES.values()) == dotted  # every field an earlier version wrote maps to one field
+    config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
+    assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config
+
+
+def test_a_run_written_by_the_previous_version_still_loads(tmp_path):
+    """config.json of the flat form (every field at the top level) reads into the nested form;
+    an unknown field is a clear CheckpointError."""
+    flat = {"scene": "exp3_symbols", "explore_moves": 128, "policy": "guide", "guide_targets": ["one", "two"],
+            "nav_moves": 40, "sigma": 3.0, "tasks": ["spawn>one"], "nav_image_noise": -1.0, "place_capacity": 16}
+    (tmp_path / "config.json").write_text(json.dumps({"format": checkpoint.FORMAT, "config": flat, "extra": {}}))
+    config = checkpoint.read_config(tmp_path)
+    assert config.world.scene == "exp3_symbols" and config.explore.moves == 128 and config.nav.moves == 40
+    assert config.explore.guide_targets == ("one", "two") and config.memory.place_capacity == 16
+    (tmp_path / "config.json").write_text(json.dumps({"format": checkpoint.FORMAT, "config": {"warp": 9},
+                                                      "extra": {}}))
+    with pytest.raises(checkpoint.CheckpointError, match="unknown config fields.*another version"):
+        checkpoint.read_config(tmp_path)
+
+
+def test_protocols_declare_the_papers_experiments():
+    exp1 = protocols.EXP1.config("full")
+    assert exp1.world.scene == "exp1_blocks" and exp1.explore.moves == 150
+    assert exp1.eval.tasks == ("train:0>train:40", "train:0>train:100", "spawn>camera", "spawn>coffee",
+                               "spawn>chelsea", "spawn>rocket")  # the goal '*': every place of the scene
+    assert protocols.EXP1.config("quick").eval.tasks == ("train:0>train:40", "train:0>train:100")
+    assert protocols.EXP2.scenes == ("exp2_phase1", "exp2_phase2") and protocols.EXP2.navigate_in == "exp2_open"
+    assert protocols.EXP3.config("quick").eval.tasks == ("ichi>ni", "san>yon", "one>two", "three>four")
+    exp4 = protocols.EXP4.config("full")
+    assert (exp4.explore.moves, exp4.explore.guide_leg_moves, exp4.nav.goal_by) == (128, 32, "word")
+    # Guided protocols count legs: a shorter leg keeps four legs, an explicit move count wins.
+    assert protocols.EXP4.config("full", ["explore.guide_leg_moves=16"]).explore.moves == 64
+    assert protocols.EXP4.config("full", ["explore.moves=96"]).explore.moves == 96
+    oracle = protocols.get("exp4_oracle").config("full")
+    assert oracle.nav.perception == "oracle" and oracle.replace({"nav.perception": "camera"}) == exp4
+    with pytest.raises(ValueError, match="unknown protocol 'exp9'; protocols: exp1, exp2"):
+        protocols.get("exp9")
+    with pytest.raises(ValueError, match="unknown config field 'nav.speed'"):
+        protocols.Protocol(name="x", title="x", section="x", settings={"nav.speed": 2})
