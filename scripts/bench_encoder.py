@@ -1,7 +1,7 @@
 """Benchmark of the learned encoder's training (`memory.features="learned"`): wall time per seed and steps/s.
 
 Baseline, measured in the same run: one seed's encoder per call (what a loop over seeds
-would do). The sweep trains every seed's encoder in one `vmap` (`features=learned`), so
+would do). The sweep trains every seed's encoder in one `vmap` (`memory.features=learned`), so
 the rows show the same training batched over 8, 64, ... seeds. Frames are a random walk's
 worth of random images of the sweep's shape (61 frames of 40x40; the training cost does
 not depend on what they show). Compile time is apart.

@@ -27,7 +27,7 @@ PlaceUnit = Literal["cluster", "node"]
 GoalBy = Literal["image", "word"]
 WordBinding = Literal["visit", "views"]
 Perception = Literal["camera", "oracle"]
-Navigator = Literal["paper"]
+Navigator = Literal["paper", "repeat"]
 
 
 def _check(group, *, at_least_one=(), positive=(), non_negative=(), fractions=()) -> list[str]:
@@ -131,7 +131,7 @@ class MemoryConfig:
 class NavConfig:
     """Goals and closed-loop navigation (Sec. 4.3.2, 5.5); options other than the paper's are off."""
 
-    navigator: Navigator = "paper"  # the navigator that decides each move (soiam_jax.navigators)
+    navigator: Navigator = "paper"  # the paper's rule, or "repeat": teach and repeat over views (soiam_jax.navigators)
     moves: int = 20  # the move budget of one task
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
     goal_by: GoalBy = "image"  # goals given as the image seen at the place, or as its word
@@ -143,10 +143,20 @@ class NavConfig:
     localize_on_map: bool = True  # localize among nodes of map places only (not the paper)
     image_noise: float = -1.0  # image noise while navigating; negative: the same as exploring
     brightness: float = 0.0  # gray-level offset of every image while navigating (a lighting change)
+    # The repeat navigator's pieces (navigators.repeat); each can be turned off to measure it.
+    max_shift: int = 8  # views match over horizontal shifts of up to this many pixels (0: the paper's window)
+    correct_heading: bool = True  # turn by the matched shift before replaying a recorded move
+    candidate_ratio: float = 1.25  # views within this factor of the best distance are possible places
+    track_ratio: float = 0.5  # keep to the expected view while its distance is below this × the map's scale
+    links: bool = False  # loop-closure links between views that match after alignment
+    repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
 
     def __post_init__(self):
-        problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"), positive=("sigma",),
-                          non_negative=("failure_penalty",))
+        problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
+                          positive=("sigma", "candidate_ratio", "track_ratio"),
+                          non_negative=("failure_penalty", "repeat_penalty"))
+        if not 0 <= self.max_shift <= 8:
+            problems.append(f"max_shift must be in 0..8 pixels, got {self.max_shift}")
         if not -1.0 <= self.brightness <= 1.0:
             problems.append(f"brightness must be in [-1, 1], got {self.brightness}")
         _raise(problems, "nav")

@@ -1,4 +1,4 @@
-"""A learned place-feature encoder: an alternative input layer to raw-pixel windows (issue 7).
+"""A learned place-feature encoder: an alternative input layer to raw-pixel windows (`memory.features="learned"`).
 
 The paper (Tangruamsub et al., IEICE 2012, Sec. 5.8) notes the memory layer takes any
 real-valued feature vector, not only the raw 24x24 gray-level windows of Sec. 5.2. This

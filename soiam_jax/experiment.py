@@ -27,8 +27,9 @@ import jax.numpy as jnp
 
 from soiam_jax import encoder as encoder_lib
 from soiam_jax import assoc, features, learner, localize, memory, metrics, navigate, navigators, symbols
+from soiam_jax import views as views_lib
 from soiam_jax.config import Config
-from soiam_jax.navigators import perception
+from soiam_jax.navigators import perception, repeat, viewmap
 from soiam_jax.world import env, policies
 
 Array = jax.Array
@@ -88,7 +89,8 @@ class Trace:
     move_from: Array  # [T] index into poses of each move's first image
     actions: Array  # [T, 2]
     windows: Array  # [N, 576] raw centre window of each image (for pictures)
-    encoder: dict | None = None  # learned encoder parameters (`features="learned"`), else None
+    strips: Array  # [N, 24, W] each image's centre rows over its whole width (`views.strip`, the view map's)
+    encoder: dict | None = None  # learned encoder parameters (`memory.features="learned"`), else None
 
 
 def rollout(world: env.World, config: Config, key: Array) -> Rollout:
@@ -196,13 +198,15 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
     moves = n - 1
     move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
     trace = Trace(poses=seen.poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
-                  actions=seen.actions.reshape(-1, 2), windows=windows.reshape(legs * n, -1), encoder=encoder)
+                  actions=seen.actions.reshape(-1, 2), windows=windows.reshape(legs * n, -1),
+                  strips=jax.vmap(views_lib.strip)(seen.images.reshape((legs * n,) + seen.images.shape[2:])),
+                  encoder=encoder)
     return state, trace
 
 
 def explore(world: env.World, config: Config, key: Array, state: learner.LearnerState,
             encoder: dict | None = None) -> tuple[learner.LearnerState, Trace]:
-    """Explore and learn online: `rollout`, then (with `features="learned"`) train the
+    """Explore and learn online: `rollout`, then (with `memory.features="learned"`) train the
     encoder on what was seen unless one is given (a later phase keeps the first phase's,
     so its memories stay in one feature space), then `learn`. Returns the memories and
     the trace; `trace.encoder` is the input layer used."""
@@ -299,6 +303,31 @@ def goal_places(world: env.World, config: Config, places: memory.MemoryState, vi
     return cluster, jax.vmap(lambda i: symbols.places_of_index(lexicon, i, places, labels))(index)
 
 
+def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: Trace, lab: metrics.Labels,
+                goal_is_train: Array, goal_index: Array) -> Array:
+    """[T, N] bool: each task's goal as views of the view map (the repeat navigator's). A goal
+    image (a training image or the view at a site) names its nearest views; a word bound by
+    visit names the exploration's views taken at its place, else its nearest views to the
+    views shown with it (`goal_places` for the memory's form)."""
+    if config.memory.features != "raw":
+        raise ValueError("the repeat navigator matches raw views: it needs memory.features='raw'")
+    p = len(lab.at_place)
+    place = jnp.minimum(goal_index, p - 1)
+    shift = config.nav.max_shift
+
+    def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
+        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift))(windows), axis=0)
+
+    train = jax.vmap(lambda k: nearest(trace.windows[k][None]))(goal_index)
+    if config.nav.goal_by == "image":
+        by_place = jax.vmap(lambda i: nearest(views.goal[i][None]))(place)
+    else:
+        shown = jax.vmap(lambda i: nearest(views.bind[i]))(place)
+        visited = lab.at_place[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
+        by_place = jnp.where(jnp.any(visited, axis=1, keepdims=True), visited, shown)
+    return jnp.where(goal_is_train[:, None], train, by_place)
+
+
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
     """Build the map, navigate every task in closed loop, and score it all from ground truth
     (`soiam_jax.metrics`). `world` is the arena navigated, seen through `navigation_world`;
@@ -337,8 +366,13 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     by_image = goal_is_train | (config.nav.goal_by == "image")
     named = places_of_place[jnp.minimum(goal_index, len(words) - 1)] | one_goal  # a word names all its places
     goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, named)
+    view_map = None
+    if config.nav.navigator == "repeat":
+        view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
+                                 max_shift=config.nav.max_shift)
+        goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
-                                     encoder=trace.encoder)
+                                     encoder=trace.encoder, view_map=view_map)
     perceive = None
     if config.nav.perception == "oracle":
         perceive = functools.partial(perception.oracle_view, shot_poses=trace.poses, shot_windows=trace.windows)

@@ -145,7 +145,7 @@ def _cluster_positions(state, trace, unit: str) -> dict:
 
 def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_seed: int) -> None:
     """Checkpoint one chunk: the seeds' memories and maps (`host`: the run's outputs as
-    NumPy, batched over `ids`), their keys and, with `features="learned"`, each seed's own
+    NumPy, batched over `ids`), their keys and, with `memory.features="learned"`, each seed's own
     encoder."""
     tree = {"state": host["state"], "map": host["map"], "seeds": np.asarray(ids, np.int32),
             "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))}

@@ -1,4 +1,4 @@
-"""The learned place-feature encoder (issue 7) on a synthetic exploration run.
+"""The learned place-feature encoder on a synthetic exploration run.
 
 The stream: a 1-D walk around a ring of K places, each a distinct smooth random texture
 (40x40, gray levels in [0, 1]); every frame is its place's texture shifted by a few pixels,

@@ -1,4 +1,4 @@
-"""`features="learned"` (issue 7): each seed trains its own encoder on its exploration and the
+"""`memory.features="learned"`: each seed trains its own encoder on its exploration and the
 memory layer learns in the encoder's feature space; the encoder is checkpointed with the
 memories and comes back exactly from `soiam_jax.checkpoint.load`."""
 

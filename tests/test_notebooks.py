@@ -101,7 +101,7 @@ def test_load_checkpoint(sweep, kernel):
     assert found["place_nodes"] == row["place_nodes"] > 0
     assert found["place_clusters"] == row["place_clusters"]
     assert found["tasks"] == len(results["tasks"])  # spawn to every place
-    assert 0 <= found["moves"] <= results["config"]["nav_moves"]
+    assert 0 <= found["moves"] <= results["config"]["nav"]["moves"]
     assert images(nb) >= 4  # map + associations, prototypes, trajectory, camera images
 
 

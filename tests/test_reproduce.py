@@ -8,7 +8,7 @@ import pathlib
 
 import pytest
 
-from soiam_jax import experiment
+from soiam_jax import protocols
 from soiam_jax.report import run
 from soiam_jax.report.configs import build_configs
 from soiam_jax.report.paper import EXPERIMENTS, SIZES
@@ -24,34 +24,35 @@ def script():
     return module
 
 
-def test_script_settings_and_the_exp4_protocol():
-    sizes = SIZES["full"]
-    configs, worlds = build_configs(EXPERIMENTS, sizes, quick=False)
-    assert configs["exp1"].explore_moves == sizes["exp1"] and configs["exp1_40"].explore_moves == 39
-    assert configs["exp2"].explore_moves == sizes["exp2"] and configs["exp3"].explore_moves == sizes["exp3"]
-    assert configs["exp3"].tasks == ("ichi>ni", "san>yon", "one>two", "three>four")
-    c4 = configs["exp4"]
-    for field, value in experiment.EXP4_PROTOCOL.items():
-        assert getattr(c4, field) == value, field
+def test_protocol_settings_and_the_exp4_protocol():
+    configs, worlds = build_configs(EXPERIMENTS, SIZES["full"], quick=False)
+    assert configs["exp1"].explore.moves == protocols.EXP1.explore_moves["full"]
+    assert configs["exp1_40"].explore.moves == 39  # the paper's 40 images
+    assert configs["exp2"].explore.moves == protocols.EXP2.explore_moves["full"]
+    assert configs["exp3"].explore.moves == protocols.EXP3.explore_moves["full"]
+    assert configs["exp3"].eval.tasks == ("ichi>ni", "san>yon", "one>two", "three>four")
+    flat = configs["exp4"].flat()
+    for field, value in protocols.EXP4.settings.items():
+        assert flat[field] == value, field
     assert set(worlds) == {"exp1", "exp2_phase1", "exp2_phase2", "exp2_open", "exp3", "exp4"}
 
 
 def test_set_explore_moves_reaches_every_experiment():
-    """`--set explore_moves=N` used to be overwritten for Exp 4 by the script's own legs."""
-    configs, _ = build_configs(("exp1", "exp4"), SIZES["quick"], quick=True, overrides=["explore_moves=160"])
-    assert configs["exp1"].explore_moves == 160
-    assert configs["exp4"].explore_moves == 160
+    """`--set explore.moves=N` used to be overwritten for Exp 4 by the script's own legs."""
+    configs, _ = build_configs(("exp1", "exp4"), SIZES["quick"], quick=True, overrides=["explore.moves=160"])
+    assert configs["exp1"].explore.moves == 160
+    assert configs["exp4"].explore.moves == 160
     assert configs["exp4"].num_images == (160 // 32) * 33  # 5 legs of 32 moves
 
 
 def test_guide_leg_moves_alone_keeps_the_number_of_legs():
-    configs, _ = build_configs(("exp4",), SIZES["quick"], quick=True, overrides=["guide_leg_moves=40"])
-    assert configs["exp4"].explore_moves == SIZES["quick"]["exp4_legs"] * 40
+    configs, _ = build_configs(("exp4",), SIZES["quick"], quick=True, overrides=["explore.guide_leg_moves=40"])
+    assert configs["exp4"].explore.moves == protocols.EXP4.guide_legs["quick"] * 40
 
 
-@pytest.mark.parametrize("override, message", [("explore_moves=many", "needs a int"),
-                                               ("no_such_field=1", "expected key=value"),
-                                               ("tasks=spawn>nowhere", "not 'spawn'")])
+@pytest.mark.parametrize("override, message", [("explore.moves=many", "needs a int"),
+                                               ("no_such_field=1", "expected group.field=value"),
+                                               ("eval.tasks=spawn>nowhere", "not 'spawn'")])
 def test_bad_overrides_are_errors_naming_them(override, message):
     with pytest.raises(ValueError, match=message):
         build_configs(("exp1", "exp4"), SIZES["quick"], quick=True, overrides=[override])
@@ -60,8 +61,8 @@ def test_bad_overrides_are_errors_naming_them(override, message):
 def test_the_script_is_a_thin_command_line(script):
     assert script.build_configs is build_configs
     assert len(SCRIPT.read_text().splitlines()) <= 300
-    args = script.parse(["--quick", "--only", "exp1,exp4", "--set", "nav_moves=30", "--no-gif"])
-    assert args.quick and args.only == "exp1,exp4" and args.set == ["nav_moves=30"] and args.no_gif
+    args = script.parse(["--quick", "--only", "exp1,exp4", "--set", "nav.moves=30", "--no-gif"])
+    assert args.quick and args.only == "exp1,exp4" and args.set == ["nav.moves=30"] and args.no_gif
     assert script.main(["--only", "exp5", "--out", "/nonexistent-unused"]) == 2
 
 

@@ -46,6 +46,7 @@ class Knowledge:
     the_map: graph.Map  # the topological map (Sec. 4.3.1)
     among: Array | None  # [C] bool nodes localization may pick (`localize.on_map`), None: all
     encoder: dict | None  # the learned input layer, None for raw pixel windows
+    view_map: typing.Any = None  # every exploration view and its recorded move (`viewmap.ViewMap`), or None
 
 
 @pytree_dataclass()

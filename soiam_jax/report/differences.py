@@ -3,6 +3,7 @@ statements with the evidence: the report's "Where this reproduction differs" sec
 
 from __future__ import annotations
 
+from soiam_jax.config import Config
 from soiam_jax.report.paper import PAPER_GOAL_IMAGES, TOWARD
 from soiam_jax.report.text import num, outcomes_text, pct, verdict
 
@@ -10,6 +11,7 @@ from soiam_jax.report.text import num, outcomes_text, pct, verdict
 def differences(R) -> list[str]:
     """Plain statements of where our numbers and the paper's disagree, with the evidence."""
     E = R["experiments"]
+    configs = {k: Config.from_dict(c) for k, c in R["configs"].items()}  # also an earlier, flat results.json
     out = []
     if R["mode"] == "quick":
         out.append(f"This is a quick run ({R['seeds']} seeds, short explorations): differences below may be noise; "
@@ -111,7 +113,7 @@ def differences(R) -> list[str]:
                            f"{really} of them were true successes (the start already within the success radius)"
                            + (", the others show places too coarse to tell start from goal." if really < at_start else "."))
     for name, key in (("Exp 1", "exp1"), ("Exp 3", "exp3"), ("Exp 4", "exp4")):
-        cap = R["configs"].get(key, {}).get("memory", {}).get("place_capacity")
+        cap = configs[key].memory.place_capacity if key in configs else None
         if key in E and cap and E[key]["memory"]["place_nodes"]["max"] >= cap:
             full = E[key]["per_seed"]
             out.append(f"{name}: the image memory was full ({cap} of {cap} nodes) in "
@@ -124,7 +126,7 @@ def differences(R) -> list[str]:
                    f"single nodes ({num(cs['singletons'], 0)} singletons): one catch-all cluster plus noise, not the "
                    f"paper's 11 distinct places."
                    + (" (The map is built over single nodes here, place_unit=node, so navigation does not use these "
-                      "clusters as its places.)" if R["configs"]["exp1"]["memory"]["place_unit"] == "node" else ""))
+                      "clusters as its places.)" if configs["exp1"].memory.place_unit == "node" else ""))
     for name in ("exp1", "exp3", "exp4"):
         if name in E:
             p = E[name]["pooled"]
@@ -136,7 +138,7 @@ def differences(R) -> list[str]:
                             ("Exp 2 phase 2", "exp2", "phase2"), ("Exp 3", "exp3", None)):
         if key in E and "extent_m" in E[key]:
             m = E[key]["extent_m"] if sub is None else E[key]["extent_m"][sub]
-            moves = R["configs"][key]["explore"]["moves"]
+            moves = configs[key].explore.moves
             reach.append((label, m, moves))
     if reach and min(m["mean"] for _, m, _ in reach) < 0.3:
         out.append("The random-walk exploration covers little ground: the farthest training image lay, per seed on "
@@ -145,7 +147,7 @@ def differences(R) -> list[str]:
                    + " from the start, in arenas 1.2 m wide whose places are 0.25-0.35 m from the centre. Places "
                    "the exploration never came near cannot be on the map, which bounds every navigation result "
                    "above (see exp2_coverage.png). Coverage is not the only limit, though: with "
-                   "`--set walk=wander` (full speed on random arcs) and 150 moves a phase, Exp 2's phase 2 came within "
+                   "`--set explore.walk=wander` (full speed on random arcs) and 150 moves a phase, Exp 2's phase 2 came within "
                    "0.04 m of place two's site, yet the goal view's nearest node stayed as far as an unrelated view "
                    "(8.6-9.0 against 8.7; 8 seeds, measured once, experiment.py's docstring): passing a place is not seeing it from the site's "
                    "heading.")

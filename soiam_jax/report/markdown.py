@@ -43,7 +43,7 @@ def _intro(R: dict, configs: dict) -> list[str]:
         f"experiment{' — a smoke test: intervals are wide; run without --quick for numbers to quote' if quick else ''}. "
         f"Total wall time {T['total_wall_s']:.0f} s, of which tracing + compiling {T['compile_wall_s']:.0f} s.\n")
     add("Success is ground truth: the robot's final true position lies within "
-        f"{next(iter(configs.values())).success_radius} m of the goal (a place's site or the pose of the goal "
+        f"{next(iter(configs.values())).eval.success_radius} m of the goal (a place's site or the pose of the goal "
         "training image). *Path found* is the robot's own first plan on its map. *Random walk* is the baseline "
         "run by `evaluate` on every task: random actions with the same move budget and an oracle stop at the "
         "goal (generous to it). *On the goal's way* (`experiment.toward_goal`) is looser than success: the run ends "
@@ -202,7 +202,7 @@ def _exp3(R: dict, configs: dict) -> list[str]:
         e, c = E["exp3"], configs["exp3"]
         add("## Experiment 3: symbol-based goals (Sec. 5.5, exp3_symbols)\n")
         add(f"Exploration: {c.explore.moves} random moves; the words are bound to views of their places and name "
-            f"the goal (`goal_by=word`). Commands parsed by `symbols.parse_command`:\n")
+            f"the goal (`nav.goal_by=word`). Commands parsed by `symbols.parse_command`:\n")
         for cmd in e["commands"]:
             add(f"- \"{cmd['command']}\" → task `{cmd['task']}`")
         add("")

@@ -151,7 +151,7 @@ def compile_exp34(run: Run, name: str) -> None:
     units.add(f"{name}.evaluate", evaluate_program(w, c), ke_, s_spec, t_spec, *noise(c),
               ident=f"exp3_symbols {c!r}")
     if name == "exp4":  # the recognition ablation: the same memories, perfect place recognition
-        oracle = dataclasses.replace(c, perception="oracle")
+        oracle = c.replace({"nav.perception": "oracle"})
         units.add("exp4.evaluate_oracle", evaluate_program(w, oracle), ke_, s_spec, t_spec, *noise(c),
                   ident=f"exp3_symbols {oracle!r}")
 

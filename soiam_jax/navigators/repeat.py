@@ -1,0 +1,113 @@
+"""A navigator that repeats its exploration: shift-tolerant views, heading correction, replanning.
+
+Built from known pieces (docs/findings.md measures each):
+- places that tolerate a turn: the image is matched to every stored view over horizontal
+  shifts (`soiam_jax.views`, RatSLAM's view templates); the best shift is the heading offset;
+- candidates: every view within `candidate_ratio` × the best distance may be where the
+  robot is; it plans from all of them (`graph.plan_multi`) and keeps the expected view while
+  that still matches (`track_ratio` × the map's scale): one look-alike no longer moves it;
+- closed-loop execution (teach and repeat; Bearnav's heading-only correction): before it
+  replays the move recorded at a view it turns by the measured offset (once per view), so
+  position errors stay bounded; a move that does not lead to the expected view costs
+  `failure_penalty` more when replanning;
+- search: with no path from any candidate it turns on the spot and looks again, for one
+  full turn; then (or at once when no stored view shows the goal) the run ends NO_PATH.
+It reads only its camera and its view map; the goal is a set of views.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax import features, graph, views
+from soiam_jax.navigators.base import NO_PATH, OUT_OF_MOVES, REACHED, RUNNING, Decision, pytree_dataclass
+from soiam_jax.navigators.paper import FAILED_EDGES, distrusted, empty_plan
+from soiam_jax.navigators.viewmap import ViewMap
+
+Array = jax.Array
+RAD_PER_PX = views.RAD_PER_PX
+TURN_RAD_PER_UNIT = 2.361  # yaw turned by the action (-u, u) held 0.5 s, per unit u (measured; tests/test_repeat.py)
+
+
+def turn_action(angle: Array, seconds: float = 0.5) -> Array:
+    """The action (-u, u) that turns the robot by `angle` rad on the spot (counter-clockwise
+    positive), |u| ≤ 1."""
+    u = jnp.clip(angle / (TURN_RAD_PER_UNIT * seconds / 0.5), -1.0, 1.0)
+    return jnp.stack([-u, u])
+
+
+@pytree_dataclass(static=("max_moves", "max_shift"))
+class RepeatNavigator:
+    """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
+
+    view_map: ViewMap
+    goal: Array
+    max_moves: int
+    max_shift: int = 8
+    candidate_ratio: float = 1.25
+    track_ratio: float = 0.5
+    min_correction: float = 0.75 * views.RAD_PER_PX  # smaller offsets are not corrected
+    failure_penalty: float = 3.0
+    search_turn: float = 0.48
+
+    def init(self, key: Array):
+        """(outcome, moves, replans, expected view, corrected view, failed fragments, first plan,
+        search turns in a row)."""
+        del key
+        n = self.goal.shape[0]
+        return (jnp.int32(RUNNING), jnp.int32(0), jnp.int32(0), jnp.int32(-1), jnp.int32(-1),
+                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0))
+
+    def decide(self, carry, image: Array):
+        outcome, moves, replans, expected, corrected, failed, first, searched = carry
+        vm = self.view_map
+        n = self.goal.shape[0]
+        running = outcome == RUNNING
+        window = features.centre_window(image).reshape(vm.strips.shape[1], -1)
+        d = views.shifted_distances(window, vm.strips, self.max_shift)
+        dmin, smin = jnp.min(d, axis=1), jnp.argmin(d, axis=1) - self.max_shift
+        best = jnp.min(dmin)
+        tracking = (expected >= 0) & (dmin[jnp.maximum(expected, 0)] <= self.track_ratio * vm.scale)
+        lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
+        came_from = jnp.where(corrected == expected, -1, corrected)  # the view the failed move left
+        slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
+        failed = failed.at[slot].set(jnp.stack([jnp.maximum(came_from, 0), expected]), mode="drop")
+        replans = replans + lost_track.astype(jnp.int32)
+        candidates = jnp.where(tracking, jnp.arange(n) == expected, dmin <= self.candidate_ratio * best)
+        plan = graph.plan_multi(distrusted(vm.the_map, failed, self.failure_penalty), candidates, self.goal)
+        first = jax.tree.map(lambda a, b: jnp.where(running & (moves == 0), a, b), plan, first)
+        here = jnp.where(plan.reachable, plan.nodes[0], jnp.argmin(dmin))
+        at_goal = plan.reachable & (plan.num_nodes == 1)
+        offset = views.heading_offset(smin[here])
+        correct = (jnp.abs(offset) > self.min_correction) & (corrected != here)
+        nxt = plan.nodes[jnp.minimum(1, n - 1)]
+        move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
+        action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
+        outcome = jnp.where(running & at_goal, REACHED, outcome)
+        searched = jnp.where(plan.reachable, 0, searched + 1)
+        hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
+        outcome = jnp.where((outcome == RUNNING) & hopeless, NO_PATH, outcome)
+        go = (outcome == RUNNING) & (moves < self.max_moves)
+        outcome = jnp.where((outcome == RUNNING) & ~go, OUT_OF_MOVES, outcome)
+        action = jnp.where(go, action, 0.0)
+        expected = jnp.where(go & plan.reachable, jnp.where(correct, here, nxt), -1)
+        corrected = jnp.where(go, here, corrected)
+        step = go.astype(jnp.int32)
+        carry = (outcome, moves + step, replans, expected, corrected, failed, first, searched)
+        return carry, Decision(action=action, go=go, believed=here, expected=expected)
+
+    def summary(self, carry) -> dict:
+        outcome, moves, replans, _, _, _, first, _ = carry
+        return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
+
+
+def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.1,
+               accept: float = 0.5) -> Array:
+    """[N] bool: the stored views within `ratio` × the nearest aligned distance of a goal
+    image's centre `window`; none when even the nearest is farther than `accept` × the map's
+    scale (the goal is off the map) or the window is not finite."""
+    size = view_map.strips.shape[1]
+    d = jnp.min(views.shifted_distances(window.reshape(size, size), view_map.strips, max_shift), axis=1)
+    best = jnp.min(d)
+    return jnp.all(jnp.isfinite(window)) & (best <= accept * view_map.scale) & (d <= ratio * best)

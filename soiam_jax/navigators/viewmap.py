@@ -1,0 +1,85 @@
+"""The view map: every exploration image a node, its recorded move an edge (teach and repeat).
+
+The robot's own exploration is the route it can repeat: view n of a leg leads to view n + 1
+by the action recorded between them (the paper's association place ∧ action → place, Sec.
+4.2, kept per view instead of per memory cluster). Views are stored as strips
+(`soiam_jax.views`), so a later image recognizes them at another heading. Optional
+loop-closure links join views of different legs (or far apart in one leg) that match
+after alignment, as RatSLAM's experience map joins experiences: a link i -> j says "the
+view at i is the place of j", taken at `link_cost` and followed by turning by its shift.
+`scale` is the median aligned distance between unrelated views: thresholds are fractions
+of it, so they carry over to arenas with other textures.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax import graph, views
+from soiam_jax.navigators.base import pytree_dataclass
+
+Array = jax.Array
+
+
+@pytree_dataclass()
+class ViewMap:
+    """Every exploration view, the moves between them and the links that join them."""
+
+    strips: Array  # [N, size, W] each exploration image's stored view (`views.strip`)
+    the_map: graph.Map  # over views: cost 1 per recorded move n -> n + 1, `link_cost` per link
+    shift: Array  # [N, N] int32 shift at which view j's window matches view i's strip (links)
+    scale: Array  # median aligned distance between views of different legs (or far apart)
+
+
+def aligned_distances(strips: Array, max_shift: int = 8) -> tuple[Array, Array]:
+    """([N, N] distance, [N, N] shift): view j's centre window against view i's strip,
+    best over shifts."""
+    size, c0 = strips.shape[1], (strips.shape[2] - strips.shape[1]) // 2
+    windows = strips[:, :, c0:c0 + size]
+    d = jax.vmap(lambda w: views.shifted_distances(w, strips, max_shift), out_axes=1)(windows)  # [N, N, S]
+    return jnp.min(d, axis=-1), (jnp.argmin(d, axis=-1) - max_shift).astype(jnp.int32)
+
+
+def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
+          link_cost: float = 1.0, max_shift: int = 8) -> ViewMap:
+    """The view map of an exploration: `strips` [N, size, W] of its images in order, and
+    its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
+    no move reaches start a leg. With `links`, views i, j of different legs (or more than a
+    quarter of a leg apart) are linked both ways where their aligned distance is below
+    `link_factor` × scale and their successors match too (a two-view sequence)."""
+    n = strips.shape[0]
+    idx = jnp.arange(n)
+    moves = jnp.zeros((n, n), bool).at[move_from, move_from + 1].set(True)
+    action = jnp.zeros((n, n, 2), jnp.float32).at[move_from, move_from + 1].set(actions)
+    reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
+    leg = jnp.cumsum(~reached) - 1
+    leg_start = jax.lax.cummax(jnp.where(~reached, idx, 0))
+    step = idx - leg_start
+    leg_len = jnp.zeros(n, jnp.int32).at[leg].max(step + 1)[leg]
+    dist, shift = aligned_distances(strips, max_shift)
+    apart = (leg[None, :] != leg[:, None]) | (jnp.abs(step[None, :] - step[:, None]) > jnp.maximum(leg_len // 4, 2))
+    scale = jnp.nanmedian(jnp.where(apart, dist, jnp.nan))
+    cost = jnp.where(moves, 1.0, jnp.inf)
+    if links:
+        close = apart & (dist < link_factor * scale)
+        has_next = reached[jnp.minimum(idx + 1, n - 1)] & (idx + 1 < n)
+        nxt = jnp.minimum(idx + 1, n - 1)
+        linked = close & close[nxt][:, nxt] & has_next[:, None] & has_next[None, :]
+        linked = linked | linked.T
+        cost = jnp.where(linked & ~moves, link_cost, cost)
+    the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(moves, 0, -1).astype(jnp.int32),
+                        support=moves.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
+    return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale)
+
+
+def components(cost: Array) -> Array:
+    """[N] int32 the weakly connected component of every view (its smallest member)."""
+    n = cost.shape[0]
+    adj = jnp.isfinite(cost) | jnp.isfinite(cost.T) | jnp.eye(n, dtype=bool)
+    label = jnp.arange(n)
+
+    def spread(_, lab):
+        return jnp.min(jnp.where(adj, lab[None, :], n), axis=1)
+
+    return jax.lax.fori_loop(0, n, spread, label).astype(jnp.int32)
