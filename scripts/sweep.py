@@ -1,6 +1,7 @@
 """The main job: many seeds of the SOIAM navigation experiment, sharded, checkpointed, resumable.
 
-    python scripts/sweep.py                       # 64 seeds of Experiment 1 (the default)
+    python scripts/sweep.py                       # 64 seeds of the guided tour, the repeat navigator
+    python scripts/sweep.py --navigator paper     # the same with the paper's navigator
     python scripts/sweep.py --seeds 512 --chunk 128 --scene exp3_symbols --set nav.goal_by=word
     python scripts/sweep.py --protocol exp4 --seeds 256  # one of the paper's experiments (soiam_jax.protocols)
     python scripts/sweep.py --resume runs/20261214-101500   # finish an interrupted sweep
@@ -20,14 +21,16 @@ import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-QUICK = {"explore.moves": 40, "nav.moves": 10, "eval.queries_per_place": 2}
+DEFAULT_PROTOCOL = "tour"  # soiam_jax.protocols.tour: a guided leg to every place, then each place by image
 
 
 def parse(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (default 64; 8 with --quick)")
-    p.add_argument("--protocol", default=None, help="one of the paper's experiments as a single-phase protocol "
-                   "(exp1, exp3, exp4, exp4_oracle; soiam_jax.protocols), instead of the default job")
+    p.add_argument("--protocol", default=None, help=f"a single-phase protocol of soiam_jax.protocols: "
+                   f"{DEFAULT_PROTOCOL} (the default), exp1, exp3, exp4, exp4_oracle")
+    p.add_argument("--navigator", default=None, choices=("repeat", "paper"),
+                   help="the navigator (nav.navigator): the repeat navigator or the paper's (default: the protocol's)")
     p.add_argument("--scene", default=None, help="a scene name from scenes/ or an MJCF path (default exp1_blocks)")
     p.add_argument("--explore-steps", type=int, default=None, help="exploration moves per seed")
     p.add_argument("--tasks", default=None, help="navigation tasks per seed, 'start>goal,...' (start: spawn, a place "
@@ -37,7 +40,7 @@ def parse(argv):
     p.add_argument("--chunk", type=int, default=64, help="seeds per device batch (bounds memory; default 64)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed (seed i uses fold_in(key(base), i))")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field as group.field=value, e.g. nav.sigma=3 (soiam_jax.config)")
-    p.add_argument("--quick", action="store_true", help="small and fast: 8 seeds, 40 exploration moves, 10 nav moves")
+    p.add_argument("--quick", action="store_true", help="small and fast: 8 seeds, the protocol's quick settings")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--distributed", action="store_true",
                    help="multi-host: call jax.distributed.initialize() first (one process per host)")
@@ -52,27 +55,20 @@ def build(args):
         out = pathlib.Path(args.resume)
         config, meta = checkpoint.read_config(out), checkpoint.read_meta(out)
         given = [flag for flag, value in (("--seeds", args.seeds), ("--scene", args.scene), ("--tasks", args.tasks),
-                                          ("--protocol", args.protocol),
+                                          ("--protocol", args.protocol), ("--navigator", args.navigator),
                                           ("--explore-steps", args.explore_steps), ("--out", args.out))
                  if value is not None] + (["--set"] if args.set else []) + (["--quick"] if args.quick else [])
         if given:
             raise ValueError(f"--resume uses the sweep's own settings; drop {', '.join(given)}")
         return config, meta["seeds"], out, meta["chunk"], meta["base_seed"], True
-    fields = {}
-    if args.scene is not None:
-        fields["world.scene"] = args.scene
-    if args.explore_steps is not None:
-        fields["explore.moves"] = args.explore_steps
-    if args.tasks is not None:
-        fields["eval.tasks"] = args.tasks
-    if args.protocol is not None:
-        protocol = protocols.get(args.protocol)
-        if len(protocol.scenes) > 1 or protocol.navigate_in:
-            raise ValueError(f"--protocol {protocol.name} learns in {len(protocol.scenes)} phases, the sweep in one: "
-                             f"run it with scripts/reproduce.py --only {protocol.name}")
-        config = protocol.config("quick" if args.quick else "full", args.set).replace(fields)
-    else:
-        config = experiment.Config().replace({**(QUICK if args.quick else {}), **fields}).with_overrides(args.set)
+    flags = [f"{path}={value}" for path, value in (("world.scene", args.scene), ("explore.moves", args.explore_steps),
+                                                   ("eval.tasks", args.tasks), ("nav.navigator", args.navigator))
+             if value is not None]
+    protocol = protocols.get(args.protocol or DEFAULT_PROTOCOL)
+    if len(protocol.scenes) > 1 or protocol.navigate_in:
+        raise ValueError(f"--protocol {protocol.name} learns in {len(protocol.scenes)} phases, the sweep in one: "
+                         f"run it with scripts/reproduce.py --only {protocol.name}")
+    config = protocol.config("quick" if args.quick else "full", flags + list(args.set))
     seeds = args.seeds if args.seeds is not None else (8 if args.quick else 64)
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")

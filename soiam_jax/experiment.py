@@ -34,7 +34,7 @@ from soiam_jax.world import env, policies
 
 Array = jax.Array
 
-__all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run",
+__all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run", "run_navigators",
            "load_world", "navigation_world", "learner_params", "init_state", "goal_places"]
 
 
@@ -316,7 +316,8 @@ def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: 
     shift = config.nav.max_shift
 
     def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
-        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift))(windows), axis=0)
+        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift, blur=config.nav.view_blur))(windows),
+                       axis=0)
 
     train = jax.vmap(lambda k: nearest(trace.windows[k][None]))(goal_index)
     if config.nav.goal_by == "image":
@@ -369,7 +370,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     view_map = None
     if config.nav.navigator == "repeat":
         view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
-                                 max_shift=config.nav.max_shift)
+                                 max_shift=config.nav.max_shift, blur=config.nav.view_blur)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)
@@ -422,6 +423,21 @@ def run(world: env.World, config: Config, key: Array, state: learner.LearnerStat
     state, trace = explore(world, config, k_explore, state)
     out = evaluate(world, config, k_eval, state, trace)
     return dict(out, state=state, trace=trace, encoder=trace.encoder)
+
+
+def run_navigators(world: env.World, configs: tuple[Config, ...], key: Array) -> tuple[dict, ...]:
+    """Explore + learn once (with `configs[0]`), then evaluate every config on the same
+    memories and the same task keys: navigators and their pieces compared on equal terms.
+    The configs may differ only in `nav` and `eval`. One seed; returns each config's
+    `evaluate` output with the shared `trace`."""
+    first = configs[0]
+    for c in configs[1:]:
+        if (c.world, c.explore, c.memory) != (first.world, first.explore, first.memory):
+            raise ValueError("run_navigators compares navigation on one exploration: configs may differ "
+                             "only in their nav and eval groups")
+    k_explore, k_eval = jax.random.split(key)
+    state, trace = explore(world, first, k_explore, init_state(first))
+    return tuple(dict(evaluate(world, c, k_eval, state, trace), trace=trace) for c in configs)
 
 
 def compile_run(config: Config, world: env.World | None = None):

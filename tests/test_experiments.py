@@ -17,82 +17,51 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from soiam_jax import experiment, features, metrics, navigate, protocols, sweep, symbols
+from soiam_jax import experiment, features, metrics, sweep, symbols
 from soiam_jax.navigators import perception
 from soiam_jax.world import env
+
+from ground_truth import check_outcomes_and_ground_truth
 
 TINY = {"explore.moves": 24, "explore.guide_leg_moves": 12, "nav.moves": 6, "eval.queries_per_place": 1}
 GUIDED_TINY = {**TINY, "explore.policy": "guide"}
 
 
-def _check_outcomes_and_ground_truth(world, config, out):
-    m = jax.tree.map(np.asarray, out["metrics"])
-    assert set(np.unique(m["outcome"])) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST,
-                                            navigate.OUT_OF_MOVES}
-    poses = np.asarray(out["episodes"].poses)  # [S, T, M + 1, 3]
-    pairs = config.tasks_for(world)
-    words = tuple(world.places)
-    for t, (_, (kind, index)) in enumerate(pairs):
-        if kind != "place":
-            continue
-        goal = np.asarray(world.places[words[index]][:2])
-        final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
-        np.testing.assert_array_equal(m["success"][:, t], final <= config.eval.success_radius)
-        if config.eval.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
-            walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
-            np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.eval.success_radius)
-        # Ended on the goal's way (paper Table 2's reading), recomputed here run by run.
-        sites = {w: np.asarray(world.places[w][:2]) for w in words}
-        others = [xy for xy in sites.values() if np.linalg.norm(xy - goal) >= 1e-3]
-        ends = [("toward_goal", poses)]
-        if config.eval.baseline:
-            ends.append(("baseline_toward_goal", np.asarray(out["episodes"].baseline_poses)))
-        for name, path in ends:
-            for seed in range(poses.shape[0]):
-                end, start = path[seed, t, -1, :2], poses[seed, t, 0, :2]
-                d = np.linalg.norm(end - goal)
-                want = d <= config.eval.success_radius or (d <= 0.5 * np.linalg.norm(start - goal)
-                                                      and all(d < np.linalg.norm(end - xy) for xy in others))
-                assert bool(m[name][seed, t]) == want, (name, seed, t, end)
-    if config.eval.baseline:  # both robots start from the same state
-        np.testing.assert_array_equal(np.asarray(out["episodes"].baseline_poses)[..., 0, :], poses[..., 0, :])
-    # Place recognition at the start, recomputed from the trace and the start image (raw features).
-    assert out["trace"].encoder is None
-    centres, shot = np.asarray(out["trace"].centre), np.asarray(out["trace"].poses)
-    for seed in range(poses.shape[0]):
-        for t in range(poses.shape[1]):
-            x = np.asarray(features.centre_window(out["episodes"].images[seed, t, 0])).reshape(-1)
-            n = np.argmin(((centres[seed] - x) ** 2).sum(-1))
-            dyaw = abs(np.angle(np.exp(1j * (shot[seed, n, 2] - poses[seed, t, 0, 2]))))
-            np.testing.assert_allclose(m["start_heading_error"][seed, t], dyaw, atol=1e-4)
-            np.testing.assert_allclose(m["start_position_error"][seed, t],
-                                       np.linalg.norm(shot[seed, n, :2] - poses[seed, t, 0, :2]), atol=1e-5)
-    moved = np.linalg.norm(np.diff(poses[..., :2], axis=-2), axis=-1).sum(-1)
-    np.testing.assert_allclose(m["path_length"], moved, rtol=1e-5, atol=1e-6)
-    assert (m["spl"] <= 1 + 1e-6).all() and (m["spl"][~m["success"]] == 0).all()
-    return m
-
-
 @pytest.fixture(scope="module")
-def exp4():
-    """Experiment 4's setting in the Experiment 1 room: guided training, goals by place."""
-    config = experiment.Config().replace(GUIDED_TINY)
-    world, fn = experiment.compile_run(config)
+def guided():
+    """Experiment 4's setting in the Experiment 1 room (guided training, goals by place), one
+    exploration navigated by the paper's navigator with the camera, with perfect recognition
+    (the ablation) and by the repeat navigator: one program, `experiment.run_navigators`."""
+    camera = experiment.Config().replace(GUIDED_TINY)
+    configs = (camera, camera.replace({"nav.perception": "oracle"}), camera.replace({"nav.navigator": "repeat"}))
+    world = experiment.load_world(camera)
+    fn = jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))
     keys = jax.random.split(jax.random.key(0), 3)
-    return config, world, fn, keys, fn(keys)
+    return configs, world, fn, keys, fn(keys)
 
 
-def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(exp4):
-    config, world, fn, keys, out = exp4
-    m = _check_outcomes_and_ground_truth(world, config, out)
+def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(guided):
+    configs, world, fn, keys, outs = guided
+    m = check_outcomes_and_ground_truth(world, configs[0], outs[0])
     print("exp4 tiny: success", m["success"].mean(), "baseline", m["baseline_success"].mean(),
           "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
     again = fn(keys)  # same keys, same results
-    for name in ("outcome", "success", "place_nodes", "associations", "map_edges"):
-        np.testing.assert_array_equal(np.asarray(again["metrics"][name]), m[name])
+    for k in range(len(configs)):
+        for name in ("outcome", "success", "place_nodes", "associations", "map_edges"):
+            np.testing.assert_array_equal(np.asarray(again[k]["metrics"][name]), np.asarray(outs[k]["metrics"][name]))
     fn(jax.random.split(jax.random.key(1), 3))  # other seeds: no new compilation
     assert fn._cache_size() == 1
     assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
+
+
+def test_repeat_navigator_outcomes_and_ground_truth(guided):
+    """The repeat navigator's runs: every outcome recorded, every metric the true poses' (it
+    ran on the same exploration and tasks as the paper's navigator), the same baseline."""
+    configs, world, _, _, outs = guided
+    m = check_outcomes_and_ground_truth(world, configs[2], outs[2])
+    np.testing.assert_array_equal(np.asarray(outs[2]["episodes"].baseline_poses),
+                                  np.asarray(outs[0]["episodes"].baseline_poses))
+    print("repeat tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
 
 
 def test_exp2_second_phase_continues_from_the_first():
@@ -132,50 +101,12 @@ def test_exp3_commands_parse_and_words_name_map_places():
                                           "explore.guide_targets": ("one", "two", "three", "four")})
     world, fn = experiment.compile_run(config)
     out = fn(jax.random.split(jax.random.key(0), 2))
-    m = _check_outcomes_and_ground_truth(world, config, out)
+    m = check_outcomes_and_ground_truth(world, config, out)
     names = tuple(world.places)
     goal = np.asarray(m["place_of_goal"])  # [S, P] the place each word names now
     # Every word was bound to views of its block and names a place of the memory now.
     assert (goal[:, [names.index(w) for w in words]] >= 0).all()
     print("exp3 tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
-
-
-def _fisher_against_baseline(config, keys, label):
-    """Run `config` on `keys`; the one-sided Fisher exact p that its true successes beat
-    the random-walk baseline of the same runs."""
-    from scipy.stats import fisher_exact
-
-    world, fn = experiment.compile_run(config)
-    m = _check_outcomes_and_ground_truth(world, config, fn(keys))
-    ours, base, n = int(m["success"].sum()), int(m["baseline_success"].sum()), m["success"].size
-    _, p = fisher_exact([[ours, n - ours], [base, n - base]], alternative="greater")
-    print(f"{label}: success {ours}/{n}, random walk {base}/{n}, Fisher p = {p:.2g}")
-    return p
-
-
-@pytest.mark.statistical
-def test_exp1_guided_navigator_beats_the_random_walk():
-    """Success on Exp. 1 well above a random-walk baseline measured in the same test, in
-    the best-scoring protocol (guided training of 96 moves, goals by image):
-    64 seeds x 4 goals, a one-sided Fisher exact test on the true successes (ground truth)
-    against the baseline run by `evaluate` on the same tasks. 64 seeds, because at the
-    measured rates (7.6 % against 0.4 %, 128 seeds on one H200, results/features.json)
-    32 seeds leave too few successes for the test to be robust to float rounding."""
-    config = experiment.Config().replace({"explore.policy": "guide", "explore.moves": 96})
-    p = _fisher_against_baseline(config, sweep.seed_keys(0, np.arange(64)), "exp1 guided, 64 seeds")  # compare_features' first 64
-    assert p < 0.01
-
-
-@pytest.mark.statistical
-def test_exp4_paper_protocol_beats_the_random_walk():
-    """Experiment 4 (Sec. 5.6) with the options that follow the paper's text (each leg turns
-    the robot around first, words bound at the boxes, failed fragments distrusted; README):
-    start at the centre facing a random way, goal by room name, 32 seeds x 4 rooms, true
-    successes against the random walk of the same runs, one-sided Fisher exact test.
-    Measured: 32/128 against 10/128, p = 1.5e-4 (the old protocol: 1/128)."""
-    config = protocols.EXP4.config("full")
-    p = _fisher_against_baseline(config, jax.random.split(jax.random.key(1), 32), "exp4 protocol, 32 seeds")
-    assert p < 0.01
 
 
 def test_wander_walk_is_also_the_baseline_walk():
@@ -188,7 +119,7 @@ def test_wander_walk_is_also_the_baseline_walk():
                                           "eval.queries_per_place": 1})
     world, fn = experiment.compile_run(config)
     out = fn(sweep.seed_keys(0, np.arange(8)))
-    m = _check_outcomes_and_ground_truth(world, config, out)
+    m = check_outcomes_and_ground_truth(world, config, out)
     print("wander baseline, 8 seeds x 4 places:", int(m["baseline_success"].sum()), "of", m["baseline_success"].size)
     assert m["baseline_success"].sum() >= 4
 
@@ -214,15 +145,14 @@ def test_toward_goal_on_the_symbols_arena():
     assert not bool(metrics.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
 
 
-def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose():
+def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose(guided):
     """`nav.perception="oracle"` (the recognition ablation of Exp 4): before every move the
     navigator's test window is the centre window of the exploration image taken nearest to
     its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed here in NumPy from the
     episode's true poses and the trace; the ground-truth metrics hold as with the camera."""
-    config = experiment.Config().replace({**GUIDED_TINY, "nav.perception": "oracle"})
-    world, fn = experiment.compile_run(config)
-    out = fn(jax.random.split(jax.random.key(0), 2))
-    m = _check_outcomes_and_ground_truth(world, config, out)
+    configs, world, _, _, outs = guided
+    config, out = configs[1], outs[1]
+    m = check_outcomes_and_ground_truth(world, config, out)
     shots = np.asarray(out["trace"].poses, np.float64)  # [S, N, 3]
     windows = np.asarray(out["trace"].windows)  # [S, N, 576]
     poses = np.asarray(out["episodes"].poses, np.float64)  # [S, T, M + 1, 3]

@@ -14,7 +14,8 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SWEEP = [sys.executable, str(ROOT / "scripts" / "sweep.py")]
-TINY = ["--quick", "--set", "explore.moves=12", "--set", "nav.moves=4", "--set", "eval.queries_per_place=1",
+TINY = ["--quick", "--set", "explore.moves=12", "--set", "explore.guide_leg_moves=6", "--set", "nav.moves=4",
+        "--set", "eval.queries_per_place=1",
         "--no-progress"]
 
 

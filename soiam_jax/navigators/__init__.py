@@ -10,7 +10,13 @@ from __future__ import annotations
 
 from soiam_jax.config import NavConfig
 from soiam_jax.navigators import repeat
-from soiam_jax.navigators.base import OUTCOMES, Decision, Knowledge, Navigator, pytree_dataclass
+from soiam_jax.navigators.base import (
+    OUTCOMES,
+    Decision,
+    Knowledge,
+    Navigator,
+    pytree_dataclass,
+)
 from soiam_jax.navigators.paper import PaperNavigator, as_penalty
 from soiam_jax.navigators.random_walk import RandomWalkBaseline
 from soiam_jax.navigators.repeat import RepeatNavigator
@@ -29,6 +35,6 @@ def make(nav: NavConfig, knowledge: Knowledge, goal_mask) -> Navigator:
     if nav.navigator == "repeat":
         return RepeatNavigator(view_map=knowledge.view_map, goal=goal_mask, max_moves=nav.moves,
                                max_shift=nav.max_shift, candidate_ratio=nav.candidate_ratio,
-                               track_ratio=nav.track_ratio, failure_penalty=nav.repeat_penalty,
+                               track_ratio=nav.track_ratio, failure_penalty=nav.repeat_penalty, blur=nav.view_blur,
                                min_correction=float(repeat.RAD_PER_PX * 0.75) if nav.correct_heading else float("inf"))
     raise ValueError(f"unknown navigator {nav.navigator!r}")

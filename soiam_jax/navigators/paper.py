@@ -23,8 +23,16 @@ import jax.numpy as jnp
 
 from soiam_jax import encoder as encoder_lib
 from soiam_jax import features, graph, localize
-from soiam_jax.navigators.base import (LOST, NO_PATH, OUT_OF_MOVES, REACHED, RUNNING, Decision, Knowledge,
-                                       pytree_dataclass)
+from soiam_jax.navigators.base import (
+    LOST,
+    NO_PATH,
+    OUT_OF_MOVES,
+    REACHED,
+    RUNNING,
+    Decision,
+    Knowledge,
+    pytree_dataclass,
+)
 
 Array = jax.Array
 FAILED_EDGES = 8  # the most recent arrival mismatches the navigator remembers

@@ -4,8 +4,9 @@ Built from known pieces (docs/findings.md measures each):
 - places that tolerate a turn: the image is matched to every stored view over horizontal
   shifts (`soiam_jax.views`, RatSLAM's view templates); the best shift is the heading offset;
 - candidates: every view within `candidate_ratio` × the best distance may be where the
-  robot is; it plans from all of them (`graph.plan_multi`) and keeps the expected view while
-  that still matches (`track_ratio` × the map's scale): one look-alike no longer moves it;
+  robot is; it keeps the expected view while that is a candidate or still matches
+  (`track_ratio` × the map's scale), else plans from all of them (`graph.plan_multi`):
+  one look-alike no longer moves it;
 - closed-loop execution (teach and repeat; Bearnav's heading-only correction): before it
   replays the move recorded at a view it turns by the measured offset (once per view), so
   position errors stay bounded; a move that does not lead to the expected view costs
@@ -20,8 +21,16 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from soiam_jax import features, graph, views
-from soiam_jax.navigators.base import NO_PATH, OUT_OF_MOVES, REACHED, RUNNING, Decision, pytree_dataclass
+from soiam_jax import graph, views
+from soiam_jax.navigators import viewmap
+from soiam_jax.navigators.base import (
+    NO_PATH,
+    OUT_OF_MOVES,
+    REACHED,
+    RUNNING,
+    Decision,
+    pytree_dataclass,
+)
 from soiam_jax.navigators.paper import FAILED_EDGES, distrusted, empty_plan
 from soiam_jax.navigators.viewmap import ViewMap
 
@@ -37,7 +46,7 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
-@pytree_dataclass(static=("max_moves", "max_shift"))
+@pytree_dataclass(static=("max_moves", "max_shift", "blur"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -50,6 +59,7 @@ class RepeatNavigator:
     min_correction: float = 0.75 * views.RAD_PER_PX  # smaller offsets are not corrected
     failure_penalty: float = 3.0
     search_turn: float = 0.48
+    blur: float = 0.0  # the view map's smoothing, applied to each image too (`viewmap.smooth`)
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, corrected view, failed fragments, first plan,
@@ -64,11 +74,16 @@ class RepeatNavigator:
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
-        window = features.centre_window(image).reshape(vm.strips.shape[1], -1)
+        size = vm.strips.shape[1]
+        seen = viewmap.smooth(views.strip(image, size), self.blur)
+        c0 = (seen.shape[1] - size) // 2
+        window = seen[:, c0:c0 + size]
         d = views.shifted_distances(window, vm.strips, self.max_shift)
         dmin, smin = jnp.min(d, axis=1), jnp.argmin(d, axis=1) - self.max_shift
         best = jnp.min(dmin)
-        tracking = (expected >= 0) & (dmin[jnp.maximum(expected, 0)] <= self.track_ratio * vm.scale)
+        d_expected = dmin[jnp.maximum(expected, 0)]
+        tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale)
+                                      | (d_expected <= self.candidate_ratio * best))
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
         came_from = jnp.where(corrected == expected, -1, corrected)  # the view the failed move left
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
@@ -103,11 +118,12 @@ class RepeatNavigator:
 
 
 def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.1,
-               accept: float = 0.5) -> Array:
+               accept: float = 0.75, blur: float = 0.0) -> Array:
     """[N] bool: the stored views within `ratio` × the nearest aligned distance of a goal
     image's centre `window`; none when even the nearest is farther than `accept` × the map's
     scale (the goal is off the map) or the window is not finite."""
     size = view_map.strips.shape[1]
-    d = jnp.min(views.shifted_distances(window.reshape(size, size), view_map.strips, max_shift), axis=1)
+    window = viewmap.smooth(window.reshape(size, size), blur)
+    d = jnp.min(views.shifted_distances(window, view_map.strips, max_shift), axis=1)
     best = jnp.min(d)
     return jnp.all(jnp.isfinite(window)) & (best <= accept * view_map.scale) & (d <= ratio * best)

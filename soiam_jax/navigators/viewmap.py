@@ -18,6 +18,7 @@ import jax.numpy as jnp
 
 from soiam_jax import graph, views
 from soiam_jax.navigators.base import pytree_dataclass
+from soiam_jax.world import camera
 
 Array = jax.Array
 
@@ -32,6 +33,14 @@ class ViewMap:
     scale: Array  # median aligned distance between views of different legs (or far apart)
 
 
+def smooth(strips: Array, blur: float) -> Array:
+    """Strips [..., size, W] smoothed by a Gaussian of std `blur` pixels (0: unchanged)."""
+    if not blur:
+        return strips
+    flat = strips.reshape((-1,) + strips.shape[-2:])
+    return jax.vmap(lambda s: camera.blur(s, blur))(flat).reshape(strips.shape)
+
+
 def aligned_distances(strips: Array, max_shift: int = 8) -> tuple[Array, Array]:
     """([N, N] distance, [N, N] shift): view j's centre window against view i's strip,
     best over shifts."""
@@ -42,12 +51,14 @@ def aligned_distances(strips: Array, max_shift: int = 8) -> tuple[Array, Array]:
 
 
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
-          link_cost: float = 1.0, max_shift: int = 8) -> ViewMap:
+          link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
     no move reaches start a leg. With `links`, views i, j of different legs (or more than a
     quarter of a leg apart) are linked both ways where their aligned distance is below
-    `link_factor` × scale and their successors match too (a two-view sequence)."""
+    `link_factor` × scale and their successors match too (a two-view sequence). `blur`
+    smooths every strip first (`smooth`)."""
+    strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
     moves = jnp.zeros((n, n), bool).at[move_from, move_from + 1].set(True)

@@ -31,8 +31,9 @@ class Protocol:
     title: str  # one line for tables and reports
     section: str  # where the paper describes it
     settings: typing.Mapping[str, typing.Any]  # dotted Config fields over the defaults
+    quick: typing.Mapping[str, typing.Any] = dataclasses.field(default_factory=dict)  # ... and over those in quick mode
     explore_moves: typing.Mapping[str, int] = dataclasses.field(default_factory=dict)  # mode -> moves (random walk) ...
-    guide_legs: typing.Mapping[str, int] = dataclasses.field(default_factory=dict)  # ... or mode -> legs (guide)
+    guide_legs: typing.Mapping[str, int] = dataclasses.field(default_factory=dict)  # ... or mode -> legs (guide; 0: one per target)
     tasks: typing.Mapping[str, tuple] = dataclasses.field(default_factory=dict)  # mode -> "start>goal" tasks; goal "*": every place
     commands: tuple = ()  # spoken commands parsed into tasks (`symbols.parse_command`, Sec. 5.5)
     phases: tuple = ()  # scenes explored in turn, each continuing the last's memories (default: settings' scene)
@@ -40,9 +41,9 @@ class Protocol:
     paper: typing.Mapping[str, str] = dataclasses.field(default_factory=dict)  # the paper's reference results, in words
 
     def __post_init__(self):
-        for name in ("settings", "explore_moves", "guide_legs", "tasks", "paper"):
+        for name in ("settings", "quick", "explore_moves", "guide_legs", "tasks", "paper"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
-        Config().replace(self.settings)  # a bad setting fails where the protocol is declared
+        Config().replace({**self.settings, **self.quick})  # a bad setting fails where the protocol is declared
 
     @property
     def scenes(self) -> tuple:
@@ -54,7 +55,7 @@ class Protocol:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         overrides = tuple(overrides)
-        values = dict(self.settings)
+        values = {**self.settings, **(self.quick if mode == "quick" else {})}
         if mode in self.explore_moves:
             values["explore.moves"] = self.explore_moves[mode]
         tasks = self._tasks(mode)
@@ -62,8 +63,15 @@ class Protocol:
             values["eval.tasks"] = tasks
         config = Config().replace(values).with_overrides(overrides)
         if mode in self.guide_legs and not any(o.partition("=")[0].strip() == "explore.moves" for o in overrides):
-            config = config.replace({"explore.moves": self.guide_legs[mode] * config.explore.guide_leg_moves})
+            legs = self.guide_legs[mode] or len(config.explore.guide_targets or self._places(config.world.scene))
+            config = config.replace({"explore.moves": legs * config.explore.guide_leg_moves})
         return config
+
+    @staticmethod
+    def _places(scene: str) -> tuple:
+        from soiam_jax.world import env
+
+        return env.place_names(scene)
 
     def _tasks(self, mode: str) -> tuple:
         tasks = tuple(self.tasks.get(mode, ()))

@@ -1,0 +1,22 @@
+"""The guided tour: the main job's protocol for the repeat navigator (docs/design.md).
+
+The guide drives one leg from the centre to every place of the arena in turn, each leg
+first turning the robot once around at the centre (Experiment 4's exploration, Sec. 5.6,
+applied to any arena): 32 moves a leg, so 32 × places moves in all. Then the robot starts
+at the spawn site facing anywhere and is sent to each place, the goal given by the image
+seen there. The paper's navigator on the same tour takes its best options (Exp 4's).
+"""
+
+from soiam_jax.protocols.base import Protocol
+
+TOUR = Protocol(
+    name="tour",
+    title="Guided tour of every place, then each place by its image",
+    section="Sec. 5.3 and 5.6 (a guided reading of Experiment 1)",
+    settings={"world.scene": "exp1_blocks", "explore.policy": "guide", "explore.guide_leg_moves": 32,
+              "explore.guide_turn_around": True, "explore.guide_spin": 0.2, "memory.windows": 1,
+              "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "nav.hypotheses": 4,
+              "nav.failure_penalty": 10.0},
+    quick={"eval.queries_per_place": 2},
+    guide_legs={"full": 0, "quick": 0},  # 0: one leg per place of the scene
+)
