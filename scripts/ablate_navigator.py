@@ -24,6 +24,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--protocol", default="exp4,tour", help="comma-separated single-phase protocols (default exp4,tour)")
+    p.add_argument("--only", default=None, help="comma-separated row numbers of VARIANTS to run (default all)")
     p.add_argument("--seeds", type=int, default=16)
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config field for every variant")
@@ -53,7 +54,8 @@ def main(argv=None) -> int:
     saved = {}
     for name, base in bases.items():
         t0 = time.perf_counter()
-        rows = ablation.run(base, sweep.seed_keys(args.seed, np.arange(args.seeds)))
+        variants = ablation.VARIANTS if not args.only else tuple(ablation.VARIANTS[int(i)] for i in args.only.split(","))
+        rows = ablation.run(base, sweep.seed_keys(args.seed, np.arange(args.seeds)), variants)
         seconds = time.perf_counter() - t0
         protocol = protocols.get(name)
         text += [f"## {protocol.title} (`{name}`)\n",
@@ -62,9 +64,9 @@ def main(argv=None) -> int:
                  ablation.markdown(rows), ""]
         saved[name] = rows
         print(f"{name}: {seconds:.0f} s\n{ablation.markdown(rows)}\n", flush=True)
-    (out / "ABLATION.md").write_text("\n".join(text) + "\n")
-    (out / "ablation.json").write_text(json.dumps(dict(seeds=args.seeds, seed=args.seed, device=device, rows=saved),
-                                                  indent=1, default=str))
+        (out / "ABLATION.md").write_text("\n".join(text) + "\n")  # after every protocol: nothing lost if stopped
+        (out / "ablation.json").write_text(json.dumps(dict(seeds=args.seeds, seed=args.seed, device=device,
+                                                           rows=saved), indent=1, default=str))
     print(f"wrote {out / 'ABLATION.md'}, {out / 'ablation.json'}")
     return 0
 

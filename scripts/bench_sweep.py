@@ -1,4 +1,4 @@
-"""Benchmark of the main job: wall time and seeds/s of the default sweep against the number of
+"""Benchmark of the main job: wall time and seeds/s of the default sweep (the tour protocol) against the number of
 seeds, compile time apart.
 
 Baseline, measured in the same run: the same experiment one seed per call (what a loop over
@@ -22,7 +22,7 @@ os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 
 import jax  # noqa: E402
 
-from soiam_jax import experiment, sweep  # noqa: E402
+from soiam_jax import experiment, protocols, sweep  # noqa: E402
 
 PAPER_MAP_SECONDS = 16.0
 
@@ -32,11 +32,12 @@ def main():
     p.add_argument("--seeds", default=None, help="comma-separated seed counts (default 8,64; GPU 8,64,512)")
     p.add_argument("--chunk", type=int, default=512, help="seeds per call (default 512)")
     p.add_argument("--json", default=None, help="write the rows here")
+    p.add_argument("--protocol", default="tour", help="the sweep's protocol (default tour, the main job's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = p.parse_args()
     gpu = jax.default_backend() != "cpu"
     counts = [int(s) for s in (args.seeds or ("8,64,512" if gpu else "8,64")).split(",")]
-    config = experiment.Config().with_overrides(args.set)
+    config = protocols.get(args.protocol).config("full", args.set)
     info = sweep.device_info()
     print(f"# bench_sweep: {info['device_kind']} x{info['devices']} ({info['backend']}), jax {jax.__version__}")
     print(f"# config: {config.world.scene}, {config.explore.policy} exploration of {config.explore.moves} moves, "

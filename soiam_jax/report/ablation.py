@@ -22,6 +22,8 @@ VARIANTS = (
     ("  without smoothing", {"nav.navigator": "repeat", "nav.view_blur": 0.0}),
     ("  without candidates (nearest view only)", {"nav.navigator": "repeat", "nav.candidate_ratio": 1.0}),
     ("  with loop-closure links", {"nav.navigator": "repeat", "nav.links": True}),
+    ("repeat navigator, image noise 0.08 while navigating", {"nav.navigator": "repeat", "nav.image_noise": 0.08}),
+    ("repeat navigator, brightness +0.15 while navigating", {"nav.navigator": "repeat", "nav.brightness": 0.15}),
 )
 
 
