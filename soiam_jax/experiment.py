@@ -386,7 +386,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                                                      walk=config.explore.walk, wander_steer=config.explore.wander_steer,
                                                      action_seconds=world.action_seconds)
         episode = navigate.run(world, navigator, start, k, baseline=baseline, perceive=perceive)
-        episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
+        if config.nav.navigator == "paper":  # its goal place is off the memory's map: lost before it starts
+            episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
         success, spl, driven = metrics.path_scores(episode.poses, target, radius)
         toward = metrics.toward_goal(episode.poses[-1, :2], episode.poses[0, :2], target, sites[:, :2], radius)
         base_toward = metrics.toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target,

@@ -20,7 +20,14 @@ INTEGRATION = {"test_checkpoint.py", "test_experiments.py", "test_learned_featur
                "test_reproduce.py", "test_sweep.py", "test_renderer.py", "test_textures.py", "test_incremental.py"}
 
 
+def _tier(item) -> int:
+    return 0 if item.get_closest_marker("statistical") else 1 if item.get_closest_marker("integration") else 2
+
+
 def pytest_collection_modifyitems(config, items):
+    """Mark the integration files, then run the longest tiers first: with one file per worker
+    (`--dist loadfile`), the statistical files start at once instead of ending the run alone."""
     for item in items:
         if item.get_closest_marker("statistical") is None and os.path.basename(str(item.fspath)) in INTEGRATION:
             item.add_marker(pytest.mark.integration)
+    items.sort(key=_tier)  # stable: each file's tests keep their order

@@ -3,8 +3,9 @@ simulator's true poses say."""
 
 import jax
 import numpy as np
+from scipy.stats import fisher_exact
 
-from soiam_jax import features, navigate
+from soiam_jax import experiment, features, navigate
 
 
 def check_outcomes_and_ground_truth(world, config, out):
@@ -58,3 +59,19 @@ def check_outcomes_and_ground_truth(world, config, out):
     return m
 
 
+def greater(a, b) -> float:
+    """One-sided Fisher exact p that success rate a [bool array] exceeds b (same size)."""
+    n = a.size
+    return fisher_exact([[int(a.sum()), n - int(a.sum())], [int(b.sum()), n - int(b.sum())]],
+                        alternative="greater")[1]
+
+
+def run_on_same_memories(configs, keys, label):
+    """Every config on the same explorations; the ground truth checked for each."""
+    world = experiment.load_world(configs[0])
+    outs = jax.device_get(jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))(keys))
+    ms = [check_outcomes_and_ground_truth(world, c, o) for c, o in zip(configs, outs)]
+    for c, m in zip(configs, ms):
+        print(f"{label}, {c.nav.navigator}: success {int(m['success'].sum())}/{m['success'].size}, "
+              f"random walk {int(m['baseline_success'].sum())}, SPL {float(m['spl'].mean()):.2f}")
+    return ms

@@ -67,7 +67,7 @@ def test_protocols_declare_the_papers_experiments():
     assert protocols.EXP4.config("full", ["explore.moves=96"]).explore.moves == 96
     oracle = protocols.get("exp4_oracle").config("full")
     assert oracle.nav.perception == "oracle" and oracle.replace({"nav.perception": "camera"}) == exp4
-    with pytest.raises(ValueError, match="unknown protocol 'exp9'; protocols: exp1, exp2"):
+    with pytest.raises(ValueError, match="unknown protocol 'exp9'; protocols: tour, exp1, exp2"):
         protocols.get("exp9")
     with pytest.raises(ValueError, match="unknown config field 'nav.speed'"):
         protocols.Protocol(name="x", title="x", section="x", settings={"nav.speed": 2})

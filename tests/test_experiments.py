@@ -30,10 +30,11 @@ GUIDED_TINY = {**TINY, "explore.policy": "guide"}
 @pytest.fixture(scope="module")
 def guided():
     """Experiment 4's setting in the Experiment 1 room (guided training, goals by place), one
-    exploration navigated by the paper's navigator with the camera, with perfect recognition
-    (the ablation) and by the repeat navigator: one program, `experiment.run_navigators`."""
+    exploration navigated by the paper's navigator with the camera and with perfect
+    recognition (the ablation): one program, `experiment.run_navigators`. (The repeat
+    navigator's runs are checked the same way in the statistical tier.)"""
     camera = experiment.Config().replace(GUIDED_TINY)
-    configs = (camera, camera.replace({"nav.perception": "oracle"}), camera.replace({"nav.navigator": "repeat"}))
+    configs = (camera, camera.replace({"nav.perception": "oracle"}))
     world = experiment.load_world(camera)
     fn = jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))
     keys = jax.random.split(jax.random.key(0), 3)
@@ -54,16 +55,6 @@ def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(guided):
     assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
 
 
-def test_repeat_navigator_outcomes_and_ground_truth(guided):
-    """The repeat navigator's runs: every outcome recorded, every metric the true poses' (it
-    ran on the same exploration and tasks as the paper's navigator), the same baseline."""
-    configs, world, _, _, outs = guided
-    m = check_outcomes_and_ground_truth(world, configs[2], outs[2])
-    np.testing.assert_array_equal(np.asarray(outs[2]["episodes"].baseline_poses),
-                                  np.asarray(outs[0]["episodes"].baseline_poses))
-    print("repeat tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
-
-
 def test_exp2_second_phase_continues_from_the_first():
     config = experiment.Config().replace({**TINY, "eval.tasks": ("one>two",)})
     phase1, phase2, test_world = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2", "exp2_open"))
@@ -72,10 +63,12 @@ def test_exp2_second_phase_continues_from_the_first():
     def both(key):
         k1, k2, k3, k4 = jax.random.split(key, 4)
         s1, t1 = experiment.explore(phase1, config, k1, experiment.init_state(config))
-        after1 = experiment.evaluate(test_world, config, k3, s1, t1)["metrics"]
         s2, t2 = experiment.explore(phase2, config, k2, s1)
-        after2 = experiment.evaluate(test_world, config, k4, s2, t2)["metrics"]
-        return s1, s2, t1, t2, after1, after2
+        # Both phases' memories evaluated by one evaluate, vmapped over the phase (one compilation).
+        after = jax.vmap(lambda k, s, t: experiment.evaluate(test_world, config, k, s, t)["metrics"])(
+            jnp.stack([k3, k4]), jax.tree.map(lambda a, b: jnp.stack([a, b]), s1, s2),
+            jax.tree.map(lambda a, b: jnp.stack([a, b]), t1, t2))
+        return s1, s2, t1, t2, jax.tree.map(lambda a: a[0], after), jax.tree.map(lambda a: a[1], after)
 
     s1, s2, t1, t2, after1, after2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
     # Phase 1 never crosses the red wall at x = 0.2, phase 2 never the blue one at x = -0.2.

@@ -62,7 +62,7 @@ class RepeatNavigator:
     blur: float = 0.0  # the view map's smoothing, applied to each image too (`viewmap.smooth`)
 
     def init(self, key: Array):
-        """(outcome, moves, replans, expected view, corrected view, failed fragments, first plan,
+        """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
         search turns in a row)."""
         del key
         n = self.goal.shape[0]
@@ -70,7 +70,7 @@ class RepeatNavigator:
                 jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0))
 
     def decide(self, carry, image: Array):
-        outcome, moves, replans, expected, corrected, failed, first, searched = carry
+        outcome, moves, replans, expected, acted_at, failed, first, searched = carry
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
@@ -85,7 +85,7 @@ class RepeatNavigator:
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale)
                                       | (d_expected <= self.candidate_ratio * best))
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
-        came_from = jnp.where(corrected == expected, -1, corrected)  # the view the failed move left
+        came_from = jnp.where(acted_at == expected, -1, acted_at)  # the view the failed move left (none: a turn)
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
         failed = failed.at[slot].set(jnp.stack([jnp.maximum(came_from, 0), expected]), mode="drop")
         replans = replans + lost_track.astype(jnp.int32)
@@ -95,7 +95,7 @@ class RepeatNavigator:
         here = jnp.where(plan.reachable, plan.nodes[0], jnp.argmin(dmin))
         at_goal = plan.reachable & (plan.num_nodes == 1)
         offset = views.heading_offset(smin[here])
-        correct = (jnp.abs(offset) > self.min_correction) & (corrected != here)
+        correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
         nxt = plan.nodes[jnp.minimum(1, n - 1)]
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
@@ -107,9 +107,9 @@ class RepeatNavigator:
         outcome = jnp.where((outcome == RUNNING) & ~go, OUT_OF_MOVES, outcome)
         action = jnp.where(go, action, 0.0)
         expected = jnp.where(go & plan.reachable, jnp.where(correct, here, nxt), -1)
-        corrected = jnp.where(go, here, corrected)
+        acted_at = jnp.where(go, here, acted_at)
         step = go.astype(jnp.int32)
-        carry = (outcome, moves + step, replans, expected, corrected, failed, first, searched)
+        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry) -> dict:

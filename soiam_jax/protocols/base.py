@@ -69,9 +69,13 @@ class Protocol:
 
     @staticmethod
     def _places(scene: str) -> tuple:
+        """The scene's place words; a scene that breaks the conventions raises their error."""
         from soiam_jax.world import env
 
-        return env.place_names(scene)
+        places = env.place_names(scene)
+        if not places:
+            env.load_world(scene)  # names every problem of the scene (no places among them)
+        return places
 
     def _tasks(self, mode: str) -> tuple:
         tasks = tuple(self.tasks.get(mode, ()))

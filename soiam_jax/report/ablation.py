@@ -35,16 +35,18 @@ def run(base: experiment.Config, keys: jax.Array, variants=VARIANTS) -> list[dic
     """One row per variant (and the random walk): success, SPL, outcomes, over `keys`."""
     cs = configs(base, variants)
     world = experiment.load_world(base)
-    outs = jax.device_get(jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, cs, k)))(keys))
+    def metrics(k):  # only the metrics leave the program: no episode images kept per variant
+        return tuple(out["metrics"] for out in experiment.run_navigators(world, cs, k))
+
+    outs = jax.device_get(jax.jit(jax.vmap(metrics))(keys))
     rows = []
-    for (name, settings), out in zip(variants, outs):
-        m = out["metrics"]
+    for (name, settings), m in zip(variants, outs):
         success = np.asarray(m["success"])
         rows.append(dict(variant=name, settings=settings, success=int(success.sum()), runs=int(success.size),
                          interval=stats.wilson(int(success.sum()), int(success.size)),
                          spl=float(np.mean(m["spl"])), moves=float(np.mean(m["moves"])),
                          outcomes=np.bincount(np.asarray(m["outcome"]).ravel(), minlength=5).tolist()))
-    base_success = np.asarray(outs[0]["metrics"]["baseline_success"])
+    base_success = np.asarray(outs[0]["baseline_success"])
     rows.append(dict(variant="random walk, oracle stop", settings={}, success=int(base_success.sum()),
                      runs=int(base_success.size), interval=stats.wilson(int(base_success.sum()), int(base_success.size)),
                      spl=float("nan"), moves=float("nan"), outcomes=[]))

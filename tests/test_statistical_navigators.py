@@ -1,0 +1,36 @@
+"""Statistical tier: outcomes over many seeds, each asserted with a one-sided Fisher exact
+test on true successes (ground truth, recomputed from the simulator's poses), against the
+random walk with an oracle stop run on the same tasks, and between navigators run on the
+same memories (`experiment.run_navigators`)."""
+
+import jax
+import numpy as np
+import pytest
+
+from ground_truth import greater, run_on_same_memories
+from soiam_jax import protocols, sweep
+
+pytestmark = pytest.mark.statistical
+
+
+def test_exp4_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
+    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms. The paper's navigator with the options
+    that follow the paper's text (measured 32/128 against the random walk's 10/128); the
+    repeat navigator on the same memories (measured 32/32 on 8 other seeds)."""
+    paper = protocols.EXP4.config("full")
+    repeat = paper.replace({"nav.navigator": "repeat"})
+    m_paper, m_repeat = run_on_same_memories((paper, repeat), jax.random.split(jax.random.key(1), 32), "exp4, 32 seeds")
+    np.testing.assert_array_equal(m_paper["baseline_success"], m_repeat["baseline_success"])  # the same tasks
+    assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
+    assert greater(m_repeat["success"], m_paper["success"]) < 0.01
+    assert greater(m_repeat["success"], m_repeat["baseline_success"]) < 0.01
+
+
+def test_tour_repeat_navigator_beats_the_papers_and_the_random_walk():
+    """The main job's protocol (a guided leg to every block of the Exp 1 room, then each
+    block by its image from the spawn), 8 seeds x 4 blocks, quick settings."""
+    repeat = protocols.TOUR.config("quick")
+    paper = repeat.replace({"nav.navigator": "paper"})
+    m_repeat, m_paper = run_on_same_memories((repeat, paper), sweep.seed_keys(0, np.arange(8)), "tour, 8 seeds")
+    assert greater(m_repeat["success"], m_paper["success"]) < 0.01
+    assert greater(m_repeat["success"], m_repeat["baseline_success"]) < 0.01
