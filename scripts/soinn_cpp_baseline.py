@@ -31,9 +31,8 @@ Caveats:
     again for the similarity threshold of a winner that has no neighbours) and a
     scan over all edges (removing old ones), so the rate depends on the node count,
     i.e. on the data and on lambda / dead_age / noise, not only on dim.
-  * The library writes one progress line per input to stdout; it is sent to
-    /dev/null at the file-descriptor level here (the formatting cost is still
-    timed).
+  * The library writes one progress line per input to stdout; it goes to /dev/null
+    at the file-descriptor level here (the formatting cost is still timed).
   * This is the 2006 (two-layer) SOINN, not ESOINN: every lambda inputs a node
     is inserted (kept only if no error radius grows), then noise nodes go.
     Quirk: neighbours move by (x - w_winner) / (100 M) using the winner's

@@ -48,7 +48,8 @@ def kernel(tmp_path_factory):
 def sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("notebook-sweep") / "run"
     cmd = [sys.executable, str(ROOT / "scripts" / "sweep.py"), "--quick", "--seeds", "2", "--chunk", "2",
-           "--set", "explore.guide_leg_moves=16", "--set", "nav.moves=8", "--out", str(out), "--no-progress"]
+           "--navigator", "paper", "--set", "explore.guide_leg_moves=8", "--set", "nav.moves=4",
+           "--out", str(out), "--no-progress"]  # the notebooks navigate the loaded memories with the paper's
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1200, check=False)
     assert proc.returncode == 0, f"sweep failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
     return out

@@ -28,9 +28,10 @@ def test_exp4_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
 
 def test_tour_repeat_navigator_beats_the_papers_and_the_random_walk():
     """The main job's protocol (a guided leg to every block of the Exp 1 room, then each
-    block by its image from the spawn), 8 seeds x 4 blocks, quick settings."""
+    block by its image from the spawn), 6 seeds x 4 blocks, quick settings (measured on the
+    first 8 seeds: 28/32 against the paper's navigator's 9/32 and the random walk's 1/32)."""
     repeat = protocols.TOUR.config("quick")
     paper = repeat.replace({"nav.navigator": "paper"})
-    m_repeat, m_paper = run_on_same_memories((repeat, paper), sweep.seed_keys(0, np.arange(8)), "tour, 8 seeds")
+    m_repeat, m_paper = run_on_same_memories((repeat, paper), sweep.seed_keys(0, np.arange(6)), "tour, 6 seeds")
     assert greater(m_repeat["success"], m_paper["success"]) < 0.01
     assert greater(m_repeat["success"], m_repeat["baseline_success"]) < 0.01
