@@ -149,12 +149,15 @@ class NavConfig:
     candidate_ratio: float = 1.25  # views within this factor of the best distance are possible places
     track_ratio: float = 0.5  # keep to the expected view while its distance is below this × the map's scale
     links: bool = False  # loop-closure links between views that match after alignment
-    view_blur: float = 1.0  # Gaussian smoothing (std, pixels) of views before matching (sub-pixel tolerance)
+    view_blur: float = 0.5  # Gaussian smoothing (std, pixels) of views before matching (sub-pixel tolerance)
+    reverse: bool = False  # every recorded move may also be driven backwards (wheel speeds negated)
+    remove_mean: bool = True  # views compared with their mean gray level removed (tolerates lighting)
+    recognise: float = float("inf")  # an image is a stored place only within this × the view map's scale
     repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
-                          positive=("sigma", "candidate_ratio", "track_ratio"),
+                          positive=("sigma", "candidate_ratio", "track_ratio", "recognise"),
                           non_negative=("failure_penalty", "repeat_penalty", "view_blur"))
         if not 0 <= self.max_shift <= 8:
             problems.append(f"max_shift must be in 0..8 pixels, got {self.max_shift}")

@@ -370,7 +370,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     view_map = None
     if config.nav.navigator == "repeat":
         view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
-                                 max_shift=config.nav.max_shift, blur=config.nav.view_blur)
+                                 max_shift=config.nav.max_shift, blur=config.nav.view_blur,
+                                 reverse=config.nav.reverse, remove_mean=config.nav.remove_mean)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)
@@ -439,6 +440,28 @@ def run_navigators(world: env.World, configs: tuple[Config, ...], key: Array) ->
     k_explore, k_eval = jax.random.split(key)
     state, trace = explore(world, first, k_explore, init_state(first))
     return tuple(dict(evaluate(world, c, k_eval, state, trace), trace=trace) for c in configs)
+
+
+def join_traces(first: Trace, second: Trace) -> Trace:
+    """One exploration trace out of two phases' (the second's move indices shifted): what a
+    navigator that reads the whole exploration saw after both."""
+    joined = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=0),
+                          dataclasses.replace(first, encoder=None), dataclasses.replace(second, encoder=None))
+    return dataclasses.replace(joined, encoder=first.encoder, move_from=jnp.concatenate(
+        [first.move_from, second.move_from + first.poses.shape[0]]))
+
+
+def run_phases(phases: tuple[env.World, ...], navigated: env.World, config: Config, key: Array) -> tuple[dict, ...]:
+    """Explore the `phases` in turn, each continuing the last one's memories (Experiment 2,
+    Sec. 5.4), and after each phase evaluate in the arena `navigated` with everything seen
+    so far (the traces joined). One seed; returns one `evaluate` output per phase."""
+    state, trace, outs = init_state(config), None, []
+    keys = jax.random.split(key, 2 * len(phases))
+    for i, world in enumerate(phases):
+        state, seen = explore(world, config, keys[2 * i], state, None if trace is None else trace.encoder)
+        trace = seen if trace is None else join_traces(trace, seen)
+        outs.append(dict(evaluate(navigated, config, keys[2 * i + 1], state, trace), trace=trace))
+    return tuple(outs)
 
 
 def compile_run(config: Config, world: env.World | None = None):

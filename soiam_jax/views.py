@@ -32,19 +32,27 @@ def shifts(max_shift: int) -> Array:
     return jnp.arange(-max_shift, max_shift + 1)
 
 
-def shifted_distances(window: Array, strips: Array, max_shift: int = 8) -> Array:
+def shifted_distances(window: Array, strips: Array, max_shift: int = 8, remove_mean: bool = False) -> Array:
     """[N, 2 max_shift + 1] Euclidean distance of the test `window` [size, size] (or its
     flat form) to the window of each stored strip [N, size, W] centred `s` pixels off the
-    strip's centre, for s = -max_shift .. max_shift."""
+    strip's centre, for s = -max_shift .. max_shift. With `remove_mean`, each window's own
+    mean gray level is subtracted first: a uniform lighting change no longer moves a view."""
     size = strips.shape[1]
     window = window.reshape(size, size)
     c0 = (strips.shape[2] - size) // 2
     if c0 - max_shift < 0 or c0 + max_shift + size > strips.shape[2]:
         raise ValueError(f"shifts up to {max_shift} px need strips at least {size + 2 * max_shift} wide")
 
+    columns = jnp.sum(strips, axis=1) if remove_mean else None  # [N, W]: a window's sum is a run of column sums
+    total = jnp.sum(window)
+
     def at(s):
         part = jax.lax.dynamic_slice_in_dim(strips, c0 + s, size, axis=2)
-        return jnp.sqrt(jnp.sum(jnp.square(part - window[None]), axis=(1, 2)))
+        squared = jnp.sum(jnp.square(part - window[None]), axis=(1, 2))
+        if remove_mean:  # |d - mean(d)|^2 = |d|^2 - (sum d)^2 / n
+            summed = jnp.sum(jax.lax.dynamic_slice_in_dim(columns, c0 + s, size, axis=1), axis=1) - total
+            squared = jnp.maximum(squared - jnp.square(summed) / (size * size), 0.0)
+        return jnp.sqrt(squared)
 
     return jax.vmap(at, out_axes=1)(shifts(max_shift))
 

@@ -42,6 +42,25 @@ def test_view_map_has_the_recorded_moves_and_links_the_legs_where_they_match():
     np.testing.assert_array_equal(np.asarray(viewmap.components(linked.the_map.cost)), [0] * 10)
 
 
+def test_reverse_edges_drive_every_recorded_move_back_with_opposite_wheel_speeds():
+    """Every move that moved is an edge back by the negated action; one that stood still is a
+    link both ways (no action, nearly free)."""
+    strips, move_from, actions = _two_legs(np.random.default_rng(3))
+    actions[2] = 0.0  # a move that stands still (the guide waiting) has no way back
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True,
+                       reverse_cost=1.5)
+    cost, action = np.asarray(vm.the_map.cost), np.asarray(vm.the_map.action)
+    want = np.full((10, 10), np.inf)
+    moving = np.any(actions != 0, axis=1)
+    want[move_from[moving], move_from[moving] + 1] = 1.0
+    want[move_from[moving] + 1, move_from[moving]] = 1.5
+    want[2, 3] = want[3, 2] = np.float32(viewmap.STILL_COST)  # standing still joins two views of one pose, both ways
+    np.testing.assert_array_equal(cost, want)
+    np.testing.assert_array_equal(np.asarray(vm.the_map.support)[2, 3], 0)  # a link, not a move
+    np.testing.assert_array_equal(action[move_from, move_from + 1], actions)
+    np.testing.assert_array_equal(action[move_from[moving] + 1, move_from[moving]], -actions[moving])
+
+
 def test_goal_views_are_the_nearest_or_none_when_off_the_map():
     strips, move_from, actions = _two_legs(np.random.default_rng(1))
     vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))

@@ -9,7 +9,7 @@ import pathlib
 import pytest
 
 from soiam_jax import protocols
-from soiam_jax.report import run
+from soiam_jax.report import markdown, run
 from soiam_jax.report.configs import build_configs
 from soiam_jax.report.paper import EXPERIMENTS, SIZES
 
@@ -79,3 +79,41 @@ def test_report_only_needs_results_and_rewrites_the_report(script, tmp_path, cap
     for word in ("session", "issue ", "device tool"):
         assert word not in text, word
     assert text == run.rewrite_report(tmp_path, json.loads(saved.read_text()))
+
+
+def _ablation_row(variant, success, runs, interval, spl, outcomes):
+    return {"variant": variant, "settings": {}, "success": success, "runs": runs, "interval": interval, "spl": spl,
+            "moves": 12.0 if outcomes else float("nan"), "outcomes": outcomes}
+
+
+def test_the_report_compares_the_navigators_from_ablation_json(tmp_path):
+    """The navigators' section: how to produce ablation.json where there is none; else, per
+    protocol, the paper's result, both navigators with their SPL, and every row's table line."""
+    path = tmp_path / "ablation.json"
+    assert "`python scripts/ablate_navigator.py`" in "\n".join(markdown.navigators_markdown(path))
+    rows = [_ablation_row("paper navigator", 3, 8, [0.375, 0.137, 0.694], 0.25, [0, 3, 1, 0, 4]),
+            _ablation_row("repeat navigator (all pieces)", 7, 8, [0.875, 0.529, 0.978], 0.81, [0, 7, 0, 0, 1]),
+            _ablation_row("  without smoothing", 6, 8, [0.75, 0.409, 0.929], 0.7, [0, 6, 0, 0, 2]),
+            _ablation_row("random walk, oracle stop", 1, 8, [0.125, 0.022, 0.471], float("nan"), [])]
+    path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)", "rows": {"exp4": rows}}))
+    text = "\n".join(markdown.navigators_markdown(path))
+    assert "### Experiment 4: rooms by name after a guided tour (`exp4`)" in text
+    assert f"- the paper: {protocols.EXP4.paper['exp4']}" in text
+    assert "- the paper's navigator: true success 3/8 = 37.5 % [13.7, 69.4], SPL 0.25" in text
+    assert "- the repeat navigator: true success 7/8 = 87.5 % [52.9, 97.8], SPL 0.81" in text
+    assert "| without smoothing (piece off/on) | 6/8 = 75.0 % | [40.9, 92.9] | 0.70 | 12.0 | 6 / 0 / 0 / 2 |" in text
+    assert "| random walk, oracle stop | 1/8 = 12.5 % | [2.2, 47.1] | — | — | — |" in text
+
+
+def test_task_tables_carry_spl_or_say_it_was_not_recorded():
+    """A row's own SPL in its column; else — and a line under the table: the SPL over all tasks, or
+    that it was not recorded."""
+    rate = {"rate": 0.5, "low": 0.2, "high": 0.8, "k": 2, "n": 4}
+    row = {"task": "spawn>one", "success": rate, "path_found": rate, "baseline_success": rate, "toward_goal": rate,
+           "baseline_toward_goal": rate, "goal_off_map": 0, "reached_at_start": 0, "moves": {"mean": 10.0},
+           "outcomes": {"reached": 2, "out_of_moves": 2}}
+    assert "| `spawn>one` | 50 % [20, 80] (2/4) | 0.42 |" in markdown.task_markdown([{**row, "spl": 0.42}])
+    pooled = markdown.task_markdown([row], [0.4, 0.3, 0.5])
+    assert "| `spawn>one` | 50 % [20, 80] (2/4) | — |" in pooled
+    assert pooled.endswith("over all tasks 0.40 [0.30, 0.50] (mean [95 % interval] over seeds).")
+    assert markdown.task_markdown([row]).endswith("SPL was not recorded for this run.")

@@ -15,15 +15,22 @@ pytestmark = pytest.mark.statistical
 
 def test_exp4_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
     """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms. The paper's navigator with the options
-    that follow the paper's text (measured 32/128 against the random walk's 10/128); the
-    repeat navigator on the same memories (measured 32/32 on 8 other seeds)."""
+    that follow the paper's text (measured 25/128 against the random walk's 12/128); the
+    repeat navigator on the same memories (measured 127/128). On the same explorations,
+    Experiment 3's four commands (`exp3_tour`: start at a place, goal by word), which the
+    repeat navigator reaches by driving its recorded moves backwards and across links."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat"})
-    m_paper, m_repeat = run_on_same_memories((paper, repeat), jax.random.split(jax.random.key(1), 32), "exp4, 32 seeds")
+    commands = protocols.EXP3_TOUR.config("full")
+    m_paper, m_repeat, m_commands_paper, m_commands = run_on_same_memories(
+        (paper, repeat, commands.replace({"nav.navigator": "paper"}), commands),
+        jax.random.split(jax.random.key(1), 32), "exp4 and exp3_tour, 32 seeds")
     np.testing.assert_array_equal(m_paper["baseline_success"], m_repeat["baseline_success"])  # the same tasks
     assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
     assert greater(m_repeat["success"], m_paper["success"]) < 0.01
     assert greater(m_repeat["success"], m_repeat["baseline_success"]) < 0.01
+    assert greater(m_commands["success"], m_commands_paper["success"]) < 0.01
+    assert greater(m_commands["success"], m_commands["baseline_success"]) < 0.01
 
 
 def test_tour_repeat_navigator_beats_the_papers_and_the_random_walk():

@@ -74,14 +74,20 @@ def test_bad_scene_and_unwritable_out(tmp_path, cache):
     assert proc.returncode == 2 and "is not writable" in proc.stderr, proc.stderr
 
 
-def test_killed_sweep_resumes_to_identical_results(tmp_path, cache):
-    reference = tmp_path / "reference"
-    done = subprocess.run(SWEEP + TINY + ["--seeds", "6", "--chunk", "1", "--out", str(reference)],
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, cache):
+    """4 seeds of the tiny sweep on one device, one seed per call: the rows both the resumed
+    and the sharded sweep must give."""
+    out = tmp_path_factory.mktemp("reference")
+    done = subprocess.run(SWEEP + TINY + ["--seeds", "4", "--chunk", "1", "--out", str(out)],
                           capture_output=True, text=True, env=_env(cache), timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
+    return out
 
+
+def test_killed_sweep_resumes_to_identical_results(tmp_path, cache, reference):
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(SWEEP + TINY + ["--seeds", "6", "--chunk", "1", "--out", str(killed)],
+    proc = subprocess.Popen(SWEEP + TINY + ["--seeds", "4", "--chunk", "1", "--out", str(killed)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(cache))
     deadline = time.time() + 600
     while not (killed / "chunks" / "00001.json").exists() and proc.poll() is None and time.time() < deadline:
@@ -90,30 +96,29 @@ def test_killed_sweep_resumes_to_identical_results(tmp_path, cache):
     proc.wait()
     assert not (killed / "results.json").exists(), "the sweep finished before it could be killed"
     finished = sorted(p.name for p in (killed / "chunks").glob("*.json"))
-    assert 1 <= len(finished) < 6
+    assert 1 <= len(finished) < 4
 
     resumed = subprocess.run(SWEEP + ["--resume", str(killed), "--no-progress"], capture_output=True, text=True,
                              env=_env(cache), timeout=900)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert _rows(killed) == _rows(reference)
     results = json.loads((killed / "results.json").read_text())
-    assert [r["seed"] for r in results["per_seed"]] == list(range(6))  # none lost, none twice
+    assert [r["seed"] for r in results["per_seed"]] == list(range(4))  # none lost, none twice
 
     from soiam_jax import checkpoint
-    assert checkpoint.completed_chunks(killed) == list(range(6))
-    loaded = checkpoint.load(killed, seed=4)
-    again = checkpoint.load(reference, seed=4)
+    assert checkpoint.completed_chunks(killed) == list(range(4))
+    loaded = checkpoint.load(killed, seed=3)
+    again = checkpoint.load(reference, seed=3)
     assert int(loaded["state"].places.alive.sum()) == int(again["state"].places.alive.sum())
 
 
-def test_sharded_over_four_devices_matches_one_device(tmp_path, cache):
+def test_sharded_over_four_devices_matches_one_device(tmp_path, cache, reference):
     """Sharding changes nothing: 4 devices with one seed each give the rows of 1 device
     running the seeds one per call. (The same seeds per device: a different batch size
     changes the float rounding of vmapped MJX physics, README.)"""
-    one, four = tmp_path / "one", tmp_path / "four"
-    for out, devices, chunk in ((one, 1, 1), (four, 4, 4)):
-        proc = subprocess.run(SWEEP + TINY + ["--seeds", "4", "--chunk", str(chunk), "--out", str(out)],
-                              capture_output=True, text=True, env=_env(cache, devices), timeout=900)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+    four = tmp_path / "four"
+    proc = subprocess.run(SWEEP + TINY + ["--seeds", "4", "--chunk", "4", "--out", str(four)],
+                          capture_output=True, text=True, env=_env(cache, 4), timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((four / "results.json").read_text())["device"]["devices"] == 4
-    assert _rows(one) == _rows(four)
+    assert _rows(reference) == _rows(four)

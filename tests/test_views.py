@@ -11,12 +11,15 @@ from soiam_jax import views
 from soiam_jax.world import env
 
 
-def _reference(window, strips, max_shift):
+def _reference(window, strips, max_shift, remove_mean=False):
     size, c0 = strips.shape[1], (strips.shape[2] - strips.shape[1]) // 2
     out = np.zeros((strips.shape[0], 2 * max_shift + 1))
     for n in range(strips.shape[0]):
         for j, s in enumerate(range(-max_shift, max_shift + 1)):
-            out[n, j] = np.sqrt(((strips[n, :, c0 + s:c0 + s + size] - window) ** 2).sum())
+            part, w = strips[n, :, c0 + s:c0 + s + size], window
+            if remove_mean:
+                part, w = part - part.mean(), w - w.mean()
+            out[n, j] = np.sqrt(((part - w) ** 2).sum())
     return out
 
 
@@ -32,6 +35,17 @@ def test_shifted_distances_match_a_numpy_loop():
     assert int(views.best_match(jnp.asarray(window), jnp.asarray(strips), valid)[0]) != 3
     with pytest.raises(ValueError, match="need strips at least 42 wide"):
         views.shifted_distances(jnp.asarray(window), jnp.asarray(strips), 9)
+
+
+def test_mean_removed_distances_match_numpy_and_ignore_a_lighting_offset():
+    rng = np.random.default_rng(2)
+    strips = rng.random((4, 24, 40), dtype=np.float32)
+    window = strips[1, :, 8 - 2:8 - 2 + 24] * 0.8 + 0.1  # view 1, 2 px off, dimmer and offset
+    got = np.asarray(views.shifted_distances(jnp.asarray(window), jnp.asarray(strips), 8, remove_mean=True))
+    np.testing.assert_allclose(got, _reference(window, strips, 8, remove_mean=True), rtol=1e-4, atol=1e-4)
+    brighter = np.asarray(views.shifted_distances(jnp.asarray(window + 0.15), jnp.asarray(strips), 8, remove_mean=True))
+    np.testing.assert_allclose(brighter, got, atol=1e-3)  # a uniform offset cancels
+    assert np.unravel_index(np.argmin(got), got.shape) == (1, 8 - 2)
 
 
 def test_heading_offset_recovers_a_turn_seen_by_the_camera():

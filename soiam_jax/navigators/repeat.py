@@ -12,11 +12,14 @@ Built from known pieces (docs/findings.md measures each):
   position errors stay bounded; a move that does not lead to the expected view costs
   `failure_penalty` more when replanning;
 - search: with no path from any candidate it turns on the spot and looks again, for one
-  full turn; then (or at once when no stored view shows the goal) the run ends NO_PATH.
+  full turn; then (or at once when no stored view shows the goal) the run ends NO_PATH,
+  or LOST when no stored view was within `recognise` × the map's scale (off the map).
 It reads only its camera and its view map; the goal is a set of views.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -24,6 +27,7 @@ import jax.numpy as jnp
 from soiam_jax import graph, views
 from soiam_jax.navigators import viewmap
 from soiam_jax.navigators.base import (
+    LOST,
     NO_PATH,
     OUT_OF_MOVES,
     REACHED,
@@ -59,6 +63,7 @@ class RepeatNavigator:
     min_correction: float = 0.75 * views.RAD_PER_PX  # smaller offsets are not corrected
     failure_penalty: float = 3.0
     search_turn: float = 0.48
+    recognise: float = float("inf")  # a view is a stored place only within this × the map's scale
     blur: float = 0.0  # the view map's smoothing, applied to each image too (`viewmap.smooth`)
 
     def init(self, key: Array):
@@ -78,7 +83,7 @@ class RepeatNavigator:
         seen = viewmap.smooth(views.strip(image, size), self.blur)
         c0 = (seen.shape[1] - size) // 2
         window = seen[:, c0:c0 + size]
-        d = views.shifted_distances(window, vm.strips, self.max_shift)
+        d = views.shifted_distances(window, vm.strips, self.max_shift, vm.remove_mean)
         dmin, smin = jnp.min(d, axis=1), jnp.argmin(d, axis=1) - self.max_shift
         best = jnp.min(dmin)
         d_expected = dmin[jnp.maximum(expected, 0)]
@@ -91,18 +96,22 @@ class RepeatNavigator:
         replans = replans + lost_track.astype(jnp.int32)
         candidates = jnp.where(tracking, jnp.arange(n) == expected, dmin <= self.candidate_ratio * best)
         plan = graph.plan_multi(distrusted(vm.the_map, failed, self.failure_penalty), candidates, self.goal)
+        known = best <= self.recognise * vm.scale  # else no stored view is this place: the robot is off its map
+        plan = dataclasses.replace(plan, reachable=plan.reachable & known)
         first = jax.tree.map(lambda a, b: jnp.where(running & (moves == 0), a, b), plan, first)
-        here = jnp.where(plan.reachable, plan.nodes[0], jnp.argmin(dmin))
-        at_goal = plan.reachable & (plan.num_nodes == 1)
+        # A link is no move: the robot is already at the linked view, so it goes on from there.
+        first_move = first_move_of(vm, plan)
+        here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]
+        here = jnp.where(plan.reachable, here, jnp.argmin(dmin))
+        at_goal = plan.reachable & (first_move >= plan.num_nodes - 1)
         offset = views.heading_offset(smin[here])
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
-        nxt = plan.nodes[jnp.minimum(1, n - 1)]
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
         outcome = jnp.where(running & at_goal, REACHED, outcome)
         searched = jnp.where(plan.reachable, 0, searched + 1)
         hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
-        outcome = jnp.where((outcome == RUNNING) & hopeless, NO_PATH, outcome)
+        outcome = jnp.where((outcome == RUNNING) & hopeless, jnp.where(known, NO_PATH, LOST), outcome)
         go = (outcome == RUNNING) & (moves < self.max_moves)
         outcome = jnp.where((outcome == RUNNING) & ~go, OUT_OF_MOVES, outcome)
         action = jnp.where(go, action, 0.0)
@@ -117,6 +126,15 @@ class RepeatNavigator:
         return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
 
 
+def first_move_of(view_map: ViewMap, plan) -> Array:
+    """Index in `plan.nodes` of the first view the plan leaves by a move (support > 0): the
+    links before it cost no move. num_nodes - 1 when the goal is reached by links alone."""
+    nodes = jnp.maximum(plan.nodes, 0)
+    k = jnp.arange(nodes.shape[0])
+    step = (k < plan.num_nodes - 1) & (view_map.the_map.support[nodes, jnp.roll(nodes, -1)] > 0)
+    return jnp.where(jnp.any(step), jnp.argmax(step), jnp.maximum(plan.num_nodes - 1, 0)).astype(jnp.int32)
+
+
 def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.1,
                accept: float = 0.75, blur: float = 0.0) -> Array:
     """[N] bool: the stored views within `ratio` × the nearest aligned distance of a goal
@@ -124,6 +142,6 @@ def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: floa
     scale (the goal is off the map) or the window is not finite."""
     size = view_map.strips.shape[1]
     window = viewmap.smooth(window.reshape(size, size), blur)
-    d = jnp.min(views.shifted_distances(window, view_map.strips, max_shift), axis=1)
+    d = jnp.min(views.shifted_distances(window, view_map.strips, max_shift, view_map.remove_mean), axis=1)
     best = jnp.min(d)
     return jnp.all(jnp.isfinite(window)) & (best <= accept * view_map.scale) & (d <= ratio * best)

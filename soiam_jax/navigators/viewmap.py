@@ -21,9 +21,10 @@ from soiam_jax.navigators.base import pytree_dataclass
 from soiam_jax.world import camera
 
 Array = jax.Array
+STILL_COST = 1e-3  # two views joined by a move that stood still are one place: nearly free to pass
 
 
-@pytree_dataclass()
+@pytree_dataclass(static=("remove_mean",))
 class ViewMap:
     """Every exploration view, the moves between them and the links that join them."""
 
@@ -31,6 +32,7 @@ class ViewMap:
     the_map: graph.Map  # over views: cost 1 per recorded move n -> n + 1, `link_cost` per link
     shift: Array  # [N, N] int32 shift at which view j's window matches view i's strip (links)
     scale: Array  # median aligned distance between views of different legs (or far apart)
+    remove_mean: bool = False  # views compared with their mean gray level removed (`views.shifted_distances`)
 
 
 def smooth(strips: Array, blur: float) -> Array:
@@ -41,47 +43,61 @@ def smooth(strips: Array, blur: float) -> Array:
     return jax.vmap(lambda s: camera.blur(s, blur))(flat).reshape(strips.shape)
 
 
-def aligned_distances(strips: Array, max_shift: int = 8) -> tuple[Array, Array]:
+def aligned_distances(strips: Array, max_shift: int = 8, remove_mean: bool = False) -> tuple[Array, Array]:
     """([N, N] distance, [N, N] shift): view j's centre window against view i's strip,
     best over shifts."""
     size, c0 = strips.shape[1], (strips.shape[2] - strips.shape[1]) // 2
     windows = strips[:, :, c0:c0 + size]
-    d = jax.vmap(lambda w: views.shifted_distances(w, strips, max_shift), out_axes=1)(windows)  # [N, N, S]
+    d = jax.vmap(lambda w: views.shifted_distances(w, strips, max_shift, remove_mean), out_axes=1)(windows)  # [N, N, S]
     return jnp.min(d, axis=-1), (jnp.argmin(d, axis=-1) - max_shift).astype(jnp.int32)
 
 
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
-          link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0) -> ViewMap:
+          link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0, reverse: bool = False,
+          reverse_cost: float = 1.5, remove_mean: bool = False) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
-    no move reaches start a leg. With `links`, views i, j of different legs (or more than a
-    quarter of a leg apart) are linked both ways where their aligned distance is below
-    `link_factor` × scale and their successors match too (a two-view sequence). `blur`
-    smooths every strip first (`smooth`)."""
+    no move reaches start a leg; a move whose action is zero (the robot stood still) is a
+    link both ways at `STILL_COST`, not a move. With `reverse`, every move is also an edge back, n + 1 -> n
+    by the opposite wheel speeds (a differential drive retraces its arc backwards), at
+    `reverse_cost`: a route taught one way can be driven both ways. With `links`, views i, j
+    of different legs (or more than a quarter of a leg apart) are linked both ways where
+    their aligned distance is below `link_factor` × scale and their successors match too (a
+    two-view sequence). `blur` smooths every strip first (`smooth`); `remove_mean` compares
+    views with their mean gray level removed."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
-    moves = jnp.zeros((n, n), bool).at[move_from, move_from + 1].set(True)
+    moving = jnp.any(actions != 0, axis=1)
+    moves = jnp.zeros((n, n), bool).at[move_from, move_from + 1].set(moving)
+    # A move that stood still (the guide waiting) joins two views of one pose: a link both ways.
+    still = jnp.zeros((n, n), bool).at[move_from, move_from + 1].set(~moving)
+    still = (still | still.T) & ~moves & ~moves.T
     action = jnp.zeros((n, n, 2), jnp.float32).at[move_from, move_from + 1].set(actions)
+    backs = jnp.zeros((n, n), bool)
+    if reverse:
+        backs = jnp.zeros((n, n), bool).at[move_from + 1, move_from].set(moving) & ~moves
+        action = jnp.where(backs[..., None], -jnp.swapaxes(action, 0, 1), action)
     reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
     leg = jnp.cumsum(~reached) - 1
     leg_start = jax.lax.cummax(jnp.where(~reached, idx, 0))
     step = idx - leg_start
     leg_len = jnp.zeros(n, jnp.int32).at[leg].max(step + 1)[leg]
-    dist, shift = aligned_distances(strips, max_shift)
+    dist, shift = aligned_distances(strips, max_shift, remove_mean)
     apart = (leg[None, :] != leg[:, None]) | (jnp.abs(step[None, :] - step[:, None]) > jnp.maximum(leg_len // 4, 2))
     scale = jnp.nanmedian(jnp.where(apart, dist, jnp.nan))
-    cost = jnp.where(moves, 1.0, jnp.inf)
+    cost = jnp.where(moves, 1.0, jnp.where(backs, reverse_cost, jnp.where(still, STILL_COST, jnp.inf)))
     if links:
         close = apart & (dist < link_factor * scale)
         has_next = reached[jnp.minimum(idx + 1, n - 1)] & (idx + 1 < n)
         nxt = jnp.minimum(idx + 1, n - 1)
         linked = close & close[nxt][:, nxt] & has_next[:, None] & has_next[None, :]
         linked = linked | linked.T
-        cost = jnp.where(linked & ~moves, link_cost, cost)
-    the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(moves, 0, -1).astype(jnp.int32),
-                        support=moves.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
-    return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale)
+        cost = jnp.where(linked & ~moves & ~backs & ~still, link_cost, cost)
+    driven = moves | backs
+    the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
+                        support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
+    return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean)
 
 
 def components(cost: Array) -> Array:

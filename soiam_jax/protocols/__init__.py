@@ -9,11 +9,12 @@ from soiam_jax.protocols.exp1 import EXP1
 from soiam_jax.protocols.exp2 import EXP2
 from soiam_jax.protocols.exp3 import EXP3
 from soiam_jax.protocols.exp4 import EXP4, EXP4_ORACLE
+from soiam_jax.protocols.guided import EXP2_TOUR, EXP3_TOUR
 from soiam_jax.protocols.tour import TOUR
 
-PROTOCOLS = {p.name: p for p in (TOUR, EXP1, EXP2, EXP3, EXP4, EXP4_ORACLE)}
+PROTOCOLS = {p.name: p for p in (TOUR, EXP1, EXP2, EXP3, EXP4, EXP4_ORACLE, EXP2_TOUR, EXP3_TOUR)}
 
-__all__ = ["MODES", "PROTOCOLS", "Protocol", "get", "EXP1", "EXP2", "EXP3", "EXP4", "EXP4_ORACLE", "TOUR"]
+__all__ = ["MODES", "PROTOCOLS", "Protocol", "get", "EXP1", "EXP2", "EXP3", "EXP4", "EXP4_ORACLE", "EXP2_TOUR", "EXP3_TOUR", "TOUR"]
 
 
 def get(name: str) -> Protocol:

@@ -20,8 +20,10 @@ VARIANTS = (
     ("  without heading correction", {"nav.navigator": "repeat", "nav.correct_heading": False}),
     ("  without shift matching (the paper's window)", {"nav.navigator": "repeat", "nav.max_shift": 0}),
     ("  without smoothing", {"nav.navigator": "repeat", "nav.view_blur": 0.0}),
+    ("  without mean removal (lighting-sensitive)", {"nav.navigator": "repeat", "nav.remove_mean": False}),
     ("  without candidates (nearest view only)", {"nav.navigator": "repeat", "nav.candidate_ratio": 1.0}),
     ("  with loop-closure links", {"nav.navigator": "repeat", "nav.links": True}),
+    ("  with links and reverse moves", {"nav.navigator": "repeat", "nav.links": True, "nav.reverse": True}),
     ("repeat navigator, image noise 0.08 while navigating", {"nav.navigator": "repeat", "nav.image_noise": 0.08}),
     ("repeat navigator, brightness +0.15 while navigating", {"nav.navigator": "repeat", "nav.brightness": 0.15}),
 )

@@ -1,14 +1,17 @@
 """REPORT.md: the paper's numbers and ours side by side (Sec. 5.3-5.7), per experiment, the
-robustness rows, timings, GIFs and configurations, written from the results dict alone (so
-`--report-only` can rewrite it from results.json). A features section that
-scripts/compare_features.py put between its markers is kept."""
+robustness rows, the navigators compared, timings, GIFs and configurations, written from the
+results dict and the ablation.json beside it (so `--report-only` can rewrite it from the saved
+files). A features section that scripts/compare_features.py put between its markers is kept."""
 
 from __future__ import annotations
 
+import json
 import math
 import pathlib
 
+from soiam_jax import protocols
 from soiam_jax.config import Config
+from soiam_jax.report import ablation
 from soiam_jax.report.differences import differences
 from soiam_jax.report.paper import PAPER, PAPER_GOAL_IMAGES, TOWARD
 from soiam_jax.report.text import num, outcomes_text, pct, verdict
@@ -17,8 +20,12 @@ from soiam_jax.report.text import num, outcomes_text, pct, verdict
 def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
     """REPORT.md from the results dict `R` and the experiments' configs; returns its text."""
     L = []
-    for section in (_intro, _headline, _differences, _exp1, _exp2, _exp3, _exp4, _robustness, _timings,
-                    _appendix):
+
+    def navigators(R, configs):  # from the ablation.json beside results.json
+        return navigators_markdown(out / "ablation.json")
+
+    for section in (_intro, _headline, _differences, _exp1, _exp2, _exp3, _exp4, _robustness, navigators,
+                    _timings, _appendix):
         L.extend(section(R, configs))
     text = "\n".join(L) + "\n"
     report = out / "REPORT.md"
@@ -50,7 +57,9 @@ def _intro(R: dict, configs: dict) -> list[str]:
         "at the goal or nearer it than any other place and at least half way there, our reading of the paper's Table 2 "
         "(\"the times that a robot goes in the correct path\"). "
         "Rates: 95 % Wilson intervals over seeds × tasks; counts: mean [95 % interval] "
-        "over seeds. The paper reports single runs (figures) except Table 2.\n")
+        "over seeds. *SPL* is success weighted by path length (Anderson et al. 2018): success × the straight-line "
+        "distance from start to goal / the longer of the path driven and that distance, averaged over runs. "
+        "The paper reports single runs (figures) except Table 2.\n")
 
     add("Reproduce: `python scripts/reproduce.py` (full, 32 seeds) or `python scripts/reproduce.py --quick`; "
         "`--seeds N`, `--only exp1,exp4`, `--set group.field=value` (any `soiam_jax.config` field).\n")
@@ -64,46 +73,46 @@ def _headline(R: dict, configs: dict) -> list[str]:
     L = []
     add = L.append
     add("## Headline: the paper and this reproduction\n")
-    add("| experiment | quantity | paper | ours | random walk |")
-    add("|---|---|---|---|---|")
+    add("| experiment | quantity | paper | ours | SPL (ours) | random walk |")
+    add("|---|---|---|---|---|---|")
     if "exp1" in E:
         e = E["exp1"]
         c40 = e["cluster_sizes_40_images"]
         add(f"| 1 | image clusters after 40 images × 20 sub-images (800) | 11 | "
-            f"{num(c40['clusters']) if c40 else 'not run in --quick (one more program to compile)'} | |")
+            f"{num(c40['clusters']) if c40 else 'not run in --quick (one more program to compile)'} | | |")
         add(f"| 1 | image clusters after the whole exploration ({e['images']} images, {e['sub_images']} sub-images) "
-            f"| — | {num(e['memory']['place_clusters'])} | |")
+            f"| — | {num(e['memory']['place_clusters'])} | | |")
         for j, k in enumerate(PAPER_GOAL_IMAGES):
             t = e["per_task"][j]
             add(f"| 1 | reach training image {k} from image 0 (Fig. 12) | {PAPER['fig12']} | "
-                f"{pct(t['success'])}; path found {pct(t['path_found'])} | {pct(t['baseline_success'])} |")
+                f"{pct(t['success'])}; path found {pct(t['path_found'])} | — | {pct(t['baseline_success'])} |")
         s = e["pooled_spawn"]
         if s["success"]["n"]:
-            add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | "
+            add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | — | "
                 f"{pct(s['baseline_success'])} |")
     if "exp2" in E:
         a, b = E["exp2"]["after_phase1"]["per_task"][0], E["exp2"]["after_phase2"]["per_task"][0]
         add(f"| 2 | one → two after phase 1 only: path found | {PAPER['exp2_phase1']} | {pct(a['path_found'])} "
-            f"(true success {pct(a['success'])}) | {pct(a['baseline_success'])} |")
+            f"(true success {pct(a['success'])}) | — | {pct(a['baseline_success'])} |")
         add(f"| 2 | one → two after phases 1 + 2: true success | {PAPER['exp2_phase2']} | {pct(b['success'])}; "
-            f"path found {pct(b['path_found'])} | {pct(b['baseline_success'])} |")
+            f"path found {pct(b['path_found'])} | — | {pct(b['baseline_success'])} |")
     if "exp3" in E:
         for cmd, t in zip(E["exp3"]["commands"], E["exp3"]["per_task"]):
             paper = PAPER["exp3"] if "kara" in cmd["command"] else "— (English form, ours)"
             add(f"| 3 | \"{cmd['command']}\" → `{cmd['task']}` | {paper} | {pct(t['success'])}; "
-                f"path found {pct(t['path_found'])} | {pct(t['baseline_success'])} |")
+                f"path found {pct(t['path_found'])} | — | {pct(t['baseline_success'])} |")
     if "exp4" in E:
         p = E["exp4"]["pooled"]
         add(f"| 4 | spawn → room by name, guided training (all rooms) | {PAPER['exp4']} | {pct(p['success'])}; "
-            f"path found {pct(p['path_found'])} | {pct(p['baseline_success'])} |")
+            f"path found {pct(p['path_found'])} | {spl_text(_summary_spl(E['exp4']))} | {pct(p['baseline_success'])} |")
         add(f"| 4 | the same runs: ended on the goal's way ({TOWARD}; the paper counted \"the times that a robot "
             f"goes in the correct path\") | {PAPER['exp4']} | "
-            f"{pct(p['toward_goal'])} | {pct(p['baseline_toward_goal'])} |")
+            f"{pct(p['toward_goal'])} | | {pct(p['baseline_toward_goal'])} |")
         o = E["exp4"].get("oracle_perception")
         if o:
             add(f"| 4 | the same memories, navigating with perfect place recognition (ablation, "
                 f"`perception=oracle`) | — | {pct(o['pooled']['success'])}; path found "
-                f"{pct(o['pooled']['path_found'])} | {pct(o['pooled']['baseline_success'])} |")
+                f"{pct(o['pooled']['path_found'])} | — | {pct(o['pooled']['baseline_success'])} |")
     if "exp1" in T:
         t = T["exp1"]
         if "optimization_level=0" in R["xla_flags"]:
@@ -112,10 +121,10 @@ def _headline(R: dict, configs: dict) -> list[str]:
             speed_note = ""
         add(f"| time | explore + learn ({t['images']} images) and build the map, per seed{speed_note} | {PAPER['map_s']} | "
             f"{(t['explore_learn_s'] + t['build_map_s']) / t['seeds']:.2f} s (map alone "
-            f"{t['build_map_s'] / t['seeds'] * 1000:.1f} ms) | |")
+            f"{t['build_map_s'] / t['seeds'] * 1000:.1f} ms) | | |")
         add(f"| time | shortest path (one plan), per seed{speed_note} | {PAPER['path_s']} | {t['plan_s'] / t['seeds'] * 1000:.2f} ms; "
-            f"closed-loop navigation of {t['tasks']} tasks {t['evaluate_s'] / t['seeds']:.2f} s | |")
-    add("")
+            f"closed-loop navigation of {t['tasks']} tasks {t['evaluate_s'] / t['seeds']:.2f} s | | |")
+    add("\nSPL is recorded per seed over a whole experiment's tasks only; — where it was not recorded for a row's runs.\n")
     return L
 
 
@@ -162,7 +171,7 @@ def _exp1(R: dict, configs: dict) -> list[str]:
         s0 = e["per_seed_clusters"][0]
         add(f"\nSeed 0: {s0['clusters']} clusters of sizes (nodes) {s0['sizes'][:20]}{' …' if len(s0['sizes']) > 20 else ''}; "
             f"exploration images per cluster {s0.get('images_per_cluster', [])[:20]}.\n")
-        add(task_markdown(e["per_task"]))
+        add(task_markdown(e["per_task"], _summary_spl(e)))
         add("\n![clusters](exp1_clusters.png)\n\n![associations](exp1_associations.png) ![map](exp1_map.png)\n")
         add("![action sequences](exp1_action_sequences.png)\n")
     return L
@@ -206,7 +215,7 @@ def _exp3(R: dict, configs: dict) -> list[str]:
         for cmd in e["commands"]:
             add(f"- \"{cmd['command']}\" → task `{cmd['task']}`")
         add("")
-        add(task_markdown(e["per_task"]))
+        add(task_markdown(e["per_task"], _summary_spl(e)))
         add(f"\nImage clusters {num(e['memory']['place_clusters'])}, map edges {num(e['memory']['map_edges'])}.\n")
         add("![exp3](exp3_commands.png)\n")
     return L
@@ -232,7 +241,7 @@ def _exp4(R: dict, configs: dict) -> list[str]:
             f"(`protocols.EXP4`). Test: start at the centre facing a random direction, goal given by the "
             f"room's name. The paper's per-room values of Table 2 are not in the text we have; Sec. 5.7 gives about "
             f"90 % overall.\n")
-        add(task_markdown(e["per_task"]))
+        add(task_markdown(e["per_task"], _summary_spl(e)))
         add(f"\nAll rooms: {pct(e['pooled']['success'])} — {verdict(e['pooled']['success'])}. Ended on the goal's way "
             f"({TOWARD}; the paper's \"goes in the correct path\"): {pct(e['pooled']['toward_goal'])}, random walk {pct(e['pooled']['baseline_toward_goal'])}.\n")
         r = e["start_recognition"]
@@ -261,14 +270,16 @@ def _robustness(R: dict, configs: dict) -> list[str]:
     add = L.append
     if R["robustness"]:
         add("## Robustness: every run ends with a recorded outcome\n")
-        add("| condition | image noise | action noise | runs | believed reached | no_path | lost | out_of_moves | true success | path found |")
-        add("|---|---|---|---|---|---|---|---|---|---|")
+        add("| condition | image noise | action noise | runs | believed reached | no_path | lost | out_of_moves | true success | SPL | path found |")
+        add("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in R["robustness"]:
             o = r["outcomes"]
             n = sum(o.values())
             add(f"| {r['condition']} | {r.get('image_noise', '')} | {r.get('action_noise', '')} | {n} | "
                 f"{o.get('reached', 0)} | {o.get('no_path', 0)} | {o.get('lost', 0)} | {o.get('out_of_moves', 0)} | "
-                f"{pct(r['success'])} | {pct(r['path_found'])} |")
+                f"{pct(r['success'])} | {spl_text(r.get('spl'))} | {pct(r['path_found'])} |")
+        if not any("spl" in r for r in R["robustness"]):
+            add("\nSPL was not recorded for these runs.")
         notes = [r["note"] for r in R["robustness"] if r.get("note")]
         if notes:
             add("\n" + "; ".join(notes) + ".")
@@ -327,13 +338,95 @@ def _appendix(R: dict, configs: dict) -> list[str]:
     return L
 
 
-def task_markdown(rows) -> str:
-    lines = ["| task | true success | path found | random walk | on the goal's way (random walk) | goal off the map "
+def task_markdown(rows, spl=None) -> str:
+    """One row per task; SPL where the rows carry it, else a line under the table with `spl`, the
+    SPL over all tasks ([mean, low, high] over seeds), or saying that it was not recorded."""
+    lines = ["| task | true success | SPL | path found | random walk | on the goal's way (random walk) | goal off the map "
              "| believed reached at step 0 | moves | outcomes |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| `{r['task']}` | {pct(r['success'])} | {pct(r['path_found'])} | {pct(r['baseline_success'])} | "
-                     f"{pct(r['toward_goal'])} ({pct(r['baseline_toward_goal'])}) | "
+        lines.append(f"| `{r['task']}` | {pct(r['success'])} | {spl_text(r.get('spl'))} | {pct(r['path_found'])} | "
+                     f"{pct(r['baseline_success'])} | {pct(r['toward_goal'])} ({pct(r['baseline_toward_goal'])}) | "
                      f"{r['goal_off_map']} | {r['reached_at_start']} | {r['moves']['mean']:.1f} | "
                      f"{outcomes_text(r['outcomes'])} |")
+    if any("spl" not in r for r in rows):
+        lines.append("\n" + (f"SPL per task was not recorded; over all tasks {spl_text(spl)} (mean [95 % interval] "
+                              "over seeds)." if spl is not None else "SPL was not recorded for this run."))
     return "\n".join(lines)
+
+
+def spl_text(value) -> str:
+    """SPL as text: a mean, or [mean, low, high] over seeds; — where it was not recorded (None, NaN)."""
+    if value is None:
+        return "—"
+    if isinstance(value, (list, tuple)):
+        mean, low, high = value
+        return "—" if math.isnan(mean) else f"{mean:.2f} [{low:.2f}, {high:.2f}]"
+    return "—" if math.isnan(value) else f"{value:.2f}"
+
+
+def _summary_spl(e: dict):
+    """An experiment's SPL over all its tasks, [mean, low, high] over seeds, or None if not recorded."""
+    return e.get("summary", {}).get("spl")
+
+
+# --------------------------------------------------------------------------------------------
+# The navigators compared (scripts/ablate_navigator.py's ablation.json).
+
+PAPER_NAVIGATOR, REPEAT_NAVIGATOR = "paper navigator", "repeat navigator (all pieces)"
+PAPER_NAVIGATION = {"exp1": "fig12", "exp3": "exp3", "exp4": "exp4"}  # protocol -> its `paper` entry of navigation
+
+
+def navigators_markdown(path: pathlib.Path) -> list[str]:
+    """The section comparing the navigators, from the ablation.json at `path`; where there is
+    none, how to produce it (the ablation runs apart from the reproduction: it takes minutes)."""
+    L = ["## Navigators compared: the paper's and the repeat navigator\n"]
+    if not path.exists():
+        L.append(f"Not run: no `{path.name}` beside results.json. `python scripts/ablate_navigator.py` navigates the "
+                 "same memories with the paper's navigator, the repeat navigator and each of its pieces, and writes "
+                 f"ABLATION.md and {path.name} into results/ (or its `--out`); `--report-only` then adds them here.\n")
+        return L
+    return L + ablation_sections(json.loads(path.read_text()))
+
+
+def ablation_sections(saved: dict) -> list[str]:
+    """Per protocol of a saved ablation (seeds, seed, device, rows: protocol -> rows of
+    `ablation.run`): the paper's result, the two navigators' in one line each, and the table."""
+    L = [(f"From `ablation.json` (`python scripts/ablate_navigator.py`; {saved['seeds']} seeds, base seed "
+          f"{saved['seed']}, {saved['device']}): every row navigates the same memories with the same task keys "
+          "(`soiam_jax.report.ablation`); true success with its 95 % Wilson interval over seeds × tasks, SPL the "
+          "mean over those runs.\n")]
+    for name, rows in saved["rows"].items():
+        by_variant = {r["variant"].strip(): r for r in rows}
+        L.append(f"### {_protocol_title(name)} (`{name}`)\n")
+        L.append(f"- the paper: {_paper_navigation(name)}")
+        for label, variant in (("the paper's navigator", PAPER_NAVIGATOR), ("the repeat navigator", REPEAT_NAVIGATOR)):
+            L.append(f"- {label}: {_variant_text(by_variant.get(variant))}")
+        L.extend(["", ablation.markdown(rows), ""])
+    return L
+
+
+def _variant_text(row) -> str:
+    """One ablation row's true success k/n = %, interval and SPL in words; 'not run' if absent."""
+    if row is None:
+        return "not run"
+    value, low, high = row["interval"]
+    return (f"true success {row['success']}/{row['runs']} = {100 * value:.1f} % [{100 * low:.1f}, {100 * high:.1f}], "
+            f"SPL {spl_text(row['spl'])}")
+
+
+def _protocol_title(name: str) -> str:
+    """The protocol's one-line title, or its name if this version does not know it."""
+    try:
+        return protocols.get(name).title
+    except ValueError:
+        return name
+
+
+def _paper_navigation(name: str) -> str:
+    """The paper's reported navigation result for a protocol, in its words."""
+    try:
+        paper = protocols.get(name).paper
+    except ValueError:
+        paper = {}
+    return paper.get(PAPER_NAVIGATION.get(name, ""), "— (not one of the paper's experiments)")

@@ -206,14 +206,9 @@ def explore_program(world, config):
 
 
 def _join_traces(first, second):
-    """One exploration trace out of two phases (the second's move indices shifted)."""
-    import jax
-    import jax.numpy as jnp
+    from soiam_jax import experiment
 
-    joined = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=0),
-                          dataclasses.replace(first, encoder=None), dataclasses.replace(second, encoder=None))
-    return dataclasses.replace(joined, encoder=first.encoder, move_from=jnp.concatenate(
-        [first.move_from, second.move_from + first.poses.shape[0]]))
+    return experiment.join_traces(first, second)
 
 
 def evaluate_program(world, config, two_traces: bool = False):
