@@ -88,6 +88,7 @@ class ExploreConfig:
     guide_arrive: float = 0.035  # a leg stops this close (m) to the place's site (> half a move)
     guide_turn_around: bool = False  # each leg first turns the robot once around at the centre (Sec. 5.6)
     guide_spin: float = 1.0  # the guide's turning speed, a fraction of full wheel speed
+    guide_face_place: bool = False  # on arriving, the guide turns the robot to the place's own heading
 
     def __post_init__(self):
         _tuple_of_words(self, "guide_targets")

@@ -102,11 +102,12 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
     memories as interleaving the two."""
     if config.explore.policy == "random":
         legs, moves = 1, config.explore.moves
-        targets = jnp.zeros((1, 2), jnp.float32)
+        targets, headings = jnp.zeros((1, 2), jnp.float32), jnp.zeros(1, jnp.float32)
     else:
         legs, moves = config.explore.moves // config.explore.guide_leg_moves, config.explore.guide_leg_moves
         words = config.guide_plan(world)
         targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
+        headings = jnp.asarray([world.places[w][2] for w in words], jnp.float32)
 
     wanders = config.explore.policy == "random" and config.explore.walk == "wander"
 
@@ -114,6 +115,7 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         k, index = inputs
         k_reset, k_obs, k_moves = jax.random.split(k, 3)
         target = targets[index % targets.shape[0]]
+        heading = headings[index % targets.shape[0]]
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
         s = env.reset(world, k_reset)
 
@@ -128,6 +130,9 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
             else:
                 action = policies.guide_action(pose, target, clockwise, arrive=config.explore.guide_arrive,
                                                max_spin=config.explore.guide_spin)
+                if config.explore.guide_face_place:  # arrived: face the place the way its site does
+                    arrived = jnp.linalg.norm(target - pose[:2]) < config.explore.guide_arrive
+                    action = jnp.where(arrived, policies.face_action(pose, heading), action)
                 circling = config.explore.guide_turn_around & (turned < 2 * jnp.pi)
                 action = jnp.where(circling, policies.spin_action(clockwise, config.explore.guide_spin), action)
             s = env.step(world, s, action)

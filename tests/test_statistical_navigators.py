@@ -18,19 +18,19 @@ def test_exp4_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
     that follow the paper's text (measured 25/128 against the random walk's 12/128); the
     repeat navigator on the same memories (measured 127/128). On the same explorations,
     Experiment 3's four commands (`exp3_tour`: start at a place, goal by word), which the
-    repeat navigator reaches by driving its recorded moves backwards and across links."""
+    repeat navigator reaches by driving its recorded moves backwards and across links
+    (the paper's navigator reached 0/64 of them on 16 seeds, docs/findings.md)."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat"})
     commands = protocols.EXP3_TOUR.config("full")
-    m_paper, m_repeat, m_commands_paper, m_commands = run_on_same_memories(
-        (paper, repeat, commands.replace({"nav.navigator": "paper"}), commands),
-        jax.random.split(jax.random.key(1), 32), "exp4 and exp3_tour, 32 seeds")
+    m_paper, m_repeat, m_commands = run_on_same_memories(
+        (paper, repeat, commands), jax.random.split(jax.random.key(1), 32), "exp4 and exp3_tour, 32 seeds")
     np.testing.assert_array_equal(m_paper["baseline_success"], m_repeat["baseline_success"])  # the same tasks
     assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
     assert greater(m_repeat["success"], m_paper["success"]) < 0.01
     assert greater(m_repeat["success"], m_repeat["baseline_success"]) < 0.01
-    assert greater(m_commands["success"], m_commands_paper["success"]) < 0.01
     assert greater(m_commands["success"], m_commands["baseline_success"]) < 0.01
+    assert m_commands["success"].mean() >= 0.7  # measured 55/64 on 16 other seeds; the paper's navigator 0/64
 
 
 def test_tour_repeat_navigator_beats_the_papers_and_the_random_walk():

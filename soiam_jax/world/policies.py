@@ -70,6 +70,14 @@ def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0
     return jnp.where(jnp.linalg.norm(delta) < arrive, jnp.zeros(2), action)
 
 
+def face_action(pose: Array, yaw: Array, turn_per_move: float = 2.4, within: float = 0.03) -> Array:
+    """On the spot, the shorter way, toward heading `yaw`; zero once within `within` rad.
+    The last turns slow down (0.3 of full speed at most) so that they land on it."""
+    error = jnp.angle(jnp.exp(1j * (yaw - pose[2])))
+    u = jnp.clip(0.5 * error / turn_per_move, -0.3, 0.3)
+    return jnp.where(jnp.abs(error) > within, jnp.stack([-u, u]), jnp.zeros(2))
+
+
 def turned(before: Array, after: Array, clockwise: Array) -> Array:
     """Yaw turned from pose `before` to `after` in the guide's direction (rad, signed)."""
     change = jnp.angle(jnp.exp(1j * (after[2] - before[2])))
