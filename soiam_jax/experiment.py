@@ -334,6 +334,14 @@ def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: 
     return jnp.where(goal_is_train[:, None], train, by_place)
 
 
+def baseline_for(world: env.World, config: Config, target: Array) -> navigators.RandomWalkBaseline:
+    """The random-walk baseline of a task to `target` (x, y): exploration's walk
+    (`explore.walk`) with the navigator's move budget and the oracle stop at the success radius."""
+    return navigators.RandomWalkBaseline(target=target, radius=config.eval.success_radius, max_moves=config.nav.moves,
+                                         walk=config.explore.walk, wander_steer=config.explore.wander_steer,
+                                         action_seconds=world.action_seconds)
+
+
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
     """Build the map, navigate every task in closed loop, and score it all from ground truth
     (`soiam_jax.metrics`). `world` is the arena navigated, seen through `navigation_world`;
@@ -376,7 +384,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     if config.nav.navigator == "repeat":
         view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
                                  max_shift=config.nav.max_shift, blur=config.nav.view_blur,
-                                 reverse=config.nav.reverse, remove_mean=config.nav.remove_mean)
+                                 reverse=config.nav.reverse, remove_mean=config.nav.remove_mean,
+                                 link_turns=config.nav.link_turns)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)
@@ -386,11 +395,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
 
     def task(start, goal, goal_mask, target, k):
         navigator = navigators.make(config.nav, knowledge, goal_mask)
-        baseline = None
-        if config.eval.baseline:
-            baseline = navigators.RandomWalkBaseline(target=target, radius=radius, max_moves=config.nav.moves,
-                                                     walk=config.explore.walk, wander_steer=config.explore.wander_steer,
-                                                     action_seconds=world.action_seconds)
+        baseline = baseline_for(world, config, target) if config.eval.baseline else None
         episode = navigate.run(world, navigator, start, k, baseline=baseline, perceive=perceive)
         if config.nav.navigator == "paper":  # its goal place is off the memory's map: lost before it starts
             episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))

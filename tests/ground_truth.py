@@ -72,6 +72,7 @@ def run_on_same_memories(configs, keys, label):
     outs = jax.device_get(jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))(keys))
     ms = [check_outcomes_and_ground_truth(world, c, o) for c, o in zip(configs, outs)]
     for c, m in zip(configs, ms):
-        print(f"{label}, {c.nav.navigator}: success {int(m['success'].sum())}/{m['success'].size}, "
-              f"random walk {int(m['baseline_success'].sum())}, SPL {float(m['spl'].mean()):.2f}")
+        walk = f", random walk {int(m['baseline_success'].sum())}" if c.eval.baseline else ""
+        print(f"{label}, {c.nav.navigator}: success {int(m['success'].sum())}/{m['success'].size}{walk}, "
+              f"SPL {float(m['spl'].mean()):.2f}")
     return ms

@@ -5,10 +5,10 @@ ends with a recorded outcome; success is the simulator's ground truth (recompute
 the true poses); one compilation serves every seed; the same key gives the same result;
 Experiment 2's second phase continues from the first one's memories; Experiment 3's
 commands parse and its words name places of the map. Success against the random-walk
-baseline is asserted in the two protocols where it is clearly above it (guided training in
-the Experiment 1 room, 64 seeds; Experiment 4 with the paper-faithful options, 32 seeds);
-elsewhere it is measured in results/REPORT.md and printed here, and the README says why it
-is low.
+baseline is asserted in the statistical tier, in the two protocols where it is clearly above
+it (guided training in the Experiment 1 room, the main job's tour, 16 seeds; Experiment 4
+with the paper-faithful options, 32 seeds); elsewhere it is measured in results/REPORT.md
+and printed here, and the README says why it is low.
 """
 
 
@@ -17,8 +17,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from soiam_jax import experiment, features, metrics, sweep, symbols
+from soiam_jax import experiment, features, metrics, navigate, navigators, sweep, symbols
 from soiam_jax.navigators import perception
+from soiam_jax.navigators.paper import empty_plan
 from soiam_jax.world import env
 
 from ground_truth import check_outcomes_and_ground_truth
@@ -27,13 +28,23 @@ TINY = {"explore.moves": 24, "explore.guide_leg_moves": 12, "nav.moves": 6, "eva
 GUIDED_TINY = {**TINY, "explore.policy": "guide"}
 
 
+COMMANDS = ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four")
+WORDS = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
+
+
+def _tasks(commands):
+    return tuple("{}>{}".format(*symbols.parse_command(c, WORDS)) for c in commands)
+
+
 @pytest.fixture(scope="module")
 def guided():
-    """Experiment 4's setting in the Experiment 1 room (guided training, goals by place), one
-    exploration navigated by the paper's navigator with the camera and with perfect
-    recognition (the ablation): one program, `experiment.run_navigators`. (The repeat
-    navigator's runs are checked the same way in the statistical tier.)"""
-    camera = experiment.Config().replace(GUIDED_TINY)
+    """Experiment 4's setting (a guided tour of the four rooms) tasked with Experiment 3's
+    commands (start at a place, goal by word), one exploration navigated by the paper's
+    navigator with the camera and with perfect recognition (the ablation): one program,
+    `experiment.run_navigators`. (The repeat navigator's runs are checked the same way in
+    the statistical tier.)"""
+    camera = experiment.Config().replace({**GUIDED_TINY, "world.scene": "exp3_symbols", "nav.goal_by": "word",
+                                          "eval.tasks": _tasks(COMMANDS), "explore.guide_targets": WORDS[:4]})
     configs = (camera, camera.replace({"nav.perception": "oracle"}))
     world = experiment.load_world(camera)
     fn = jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))
@@ -57,64 +68,81 @@ def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(guided):
 
 def test_exp2_second_phase_continues_from_the_first():
     config = experiment.Config().replace({**TINY, "eval.tasks": ("one>two",)})
-    phase1, phase2, test_world = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2", "exp2_open"))
+    phase1, phase2 = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2"))
 
     @jax.jit
     def both(key):
-        k1, k2, k3, k4 = jax.random.split(key, 4)
+        k1, k2 = jax.random.split(key)
         s1, t1 = experiment.explore(phase1, config, k1, experiment.init_state(config))
         s2, t2 = experiment.explore(phase2, config, k2, s1)
-        # Both phases' memories evaluated by one evaluate, vmapped over the phase (one compilation).
-        after = jax.vmap(lambda k, s, t: experiment.evaluate(test_world, config, k, s, t)["metrics"])(
-            jnp.stack([k3, k4]), jax.tree.map(lambda a, b: jnp.stack([a, b]), s1, s2),
-            jax.tree.map(lambda a, b: jnp.stack([a, b]), t1, t2))
-        return s1, s2, t1, t2, jax.tree.map(lambda a: a[0], after), jax.tree.map(lambda a: a[1], after)
+        return s1, s2, t1, t2
 
-    s1, s2, t1, t2, after1, after2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
+    s1, s2, t1, t2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
     # Phase 1 never crosses the red wall at x = 0.2, phase 2 never the blue one at x = -0.2.
     assert (np.asarray(t1.poses)[..., 0] < 0.2).all() and (np.asarray(t2.poses)[..., 0] > -0.2).all()
     # Phase 2 keeps phase 1's nodes and adds its own (no deletion by default).
     alive1, alive2 = np.asarray(s1.places.alive), np.asarray(s2.places.alive)
     assert (alive2 >= alive1).all() and (alive2.sum(-1) > alive1.sum(-1)).all()
-    for m in (after1, after2):
-        assert set(np.unique(np.asarray(m["outcome"]))) <= {1, 2, 3, 4}
-    print("exp2 tiny: path found after phase 1", np.asarray(after1["path_found"]).ravel(),
-          "after phase 2", np.asarray(after2["path_found"]).ravel())
+    # Its associations too: every association of phase 1 is still there.
+    valid1, valid2 = np.asarray(s1.assoc.valid), np.asarray(s2.assoc.valid)
+    assert (valid2 >= valid1).all() and (valid2.sum(-1) > valid1.sum(-1)).all()
 
 
-def test_exp3_commands_parse_and_words_name_map_places():
-    words = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
-    tasks = []
-    for command in ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four"):
-        start, goal = symbols.parse_command(command, words)
-        tasks.append(f"{start}>{goal}")
-    assert tasks == ["ichi>ni", "san>yon", "one>two", "three>four"]
-    config = experiment.Config().replace({**GUIDED_TINY, "world.scene": "exp3_symbols", "nav.goal_by": "word",
-                                          "eval.tasks": tuple(tasks),
-                                          "explore.guide_targets": ("one", "two", "three", "four")})
-    world, fn = experiment.compile_run(config)
-    out = fn(jax.random.split(jax.random.key(0), 2))
-    m = check_outcomes_and_ground_truth(world, config, out)
+def test_exp3_commands_parse_and_words_name_map_places(guided):
+    assert _tasks(COMMANDS) == ("ichi>ni", "san>yon", "one>two", "three>four")
+    configs, world, _, _, outs = guided
+    m = jax.tree.map(np.asarray, outs[0]["metrics"])
     names = tuple(world.places)
-    goal = np.asarray(m["place_of_goal"])  # [S, P] the place each word names now
+    goal = m["place_of_goal"]  # [S, P] the place each word names now
     # Every word was bound to views of its block and names a place of the memory now.
-    assert (goal[:, [names.index(w) for w in words]] >= 0).all()
+    assert (goal[:, [names.index(w) for w in WORDS]] >= 0).all()
     print("exp3 tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
 
 
+class _StandStill:
+    """A navigator that never moves: `navigate.run` then steps only the baseline beside it."""
+
+    max_moves = 40
+
+    def init(self, key):
+        return ()
+
+    def decide(self, carry, image):
+        del image
+        return carry, navigators.Decision(action=jnp.zeros(2), go=jnp.bool_(False), believed=jnp.int32(-1),
+                                          expected=jnp.int32(-1))
+
+    def summary(self, carry):
+        return dict(outcome=jnp.int32(navigate.OUT_OF_MOVES), moves=jnp.int32(0), replans=jnp.int32(0),
+                    first_plan=empty_plan(4, 2))
+
+
 def test_wander_walk_is_also_the_baseline_walk():
-    """`explore.walk="wander"` explores with the wander and gives the random-walk baseline
-    of `evaluate` the same walk: at full speed on arcs, with 40 moves and the oracle stop, it
-    reaches the blocks' places 0.3 m from the centre in about a third of the runs (measured
-    10/32 here, and 10/32 after 200-move explorations with the Exp 4 options, where the
-    uniform walk's baseline reached 1/32). 8 seeds x 4 places; a broken pass-through would give the uniform walk."""
-    config = experiment.Config().replace({"explore.walk": "wander", "explore.moves": 8, "nav.moves": 40,
-                                          "eval.queries_per_place": 1})
-    world, fn = experiment.compile_run(config)
-    out = fn(sweep.seed_keys(0, np.arange(8)))
-    m = check_outcomes_and_ground_truth(world, config, out)
-    print("wander baseline, 8 seeds x 4 places:", int(m["baseline_success"].sum()), "of", m["baseline_success"].size)
-    assert m["baseline_success"].sum() >= 4
+    """`explore.walk="wander"` gives the random-walk baseline of every task
+    (`experiment.baseline_for`, what `evaluate` runs) the same walk: at full speed on arcs,
+    with 40 moves and the oracle stop, it reaches the blocks' places 0.3 m from the centre in
+    about a third of the runs (measured 7/32 here, 2/32 with the uniform walk;
+    10/32 through `evaluate` after 200-move explorations with the Exp 4 options). 8 seeds x 4
+    places from the spawn facing anywhere, in `navigate.run` beside a robot that stands
+    still; a broken pass-through would give the uniform walk."""
+    config = experiment.Config().replace({"explore.walk": "wander", "nav.moves": 40})
+    world = experiment.load_world(config)
+    targets = jnp.asarray([world.places[w][:2] for w in world.places], jnp.float32)
+    assert experiment.baseline_for(world, config, targets[0]).walk == "wander"
+
+    @jax.jit
+    def walk(key):
+        def one(target, k):
+            baseline = experiment.baseline_for(world, config, target)
+            return navigate.run(world, _StandStill(), env.reset(world, k), k, baseline=baseline)
+        return jax.vmap(one)(targets, jax.random.split(key, len(targets)))
+
+    episodes = jax.vmap(walk)(sweep.seed_keys(0, np.arange(8)))
+    success = np.asarray(episodes.baseline_success)
+    walked = np.linalg.norm(np.asarray(episodes.baseline_poses)[..., -1, :2] - np.asarray(targets), axis=-1)
+    np.testing.assert_array_equal(success, walked <= config.eval.success_radius)  # the oracle stop, from true poses
+    print("wander baseline, 8 seeds x 4 places:", int(success.sum()), "of", success.size)
+    assert success.sum() >= 4
 
 
 def test_toward_goal_on_the_symbols_arena():

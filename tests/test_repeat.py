@@ -86,3 +86,37 @@ def test_turn_action_turns_the_robot_by_the_angle():
         delta = np.asarray(turned(jnp.float32(angle)))
         assert abs(delta[2] - angle) <= max(0.03 * abs(angle), 0.004), (angle, delta)
         assert np.hypot(delta[0], delta[1]) < 0.005
+
+
+def test_link_turns_keep_only_links_whose_next_views_match_where_the_recorded_turns_say():
+    """`link_turns`: leg 2 sees leg 1's places turned by 3 px. When both legs turn alike
+    between views, the twins' next views match at the same shift: linked. When leg 2's
+    moves turn 0.2 rad more, its next views would match 10 px further: no link."""
+    strips, move_from, actions = _two_legs(np.random.default_rng(0))
+    actions[4:] = actions[:4]  # leg 2 turns as leg 1 does
+    same = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), links=True,
+                         link_turns=True)
+    cost = np.asarray(same.the_map.cost)
+    assert all(cost[i, i + 5] == cost[i + 5, i] == 1.0 for i in range(4))
+    turned = actions.copy()
+    turned[4:, 1] += 2 * 0.2 / viewmap.TURN_RAD_PER_UNIT  # (R - L) / 2 up by 0.2 / 2.361: 0.2 rad more a move
+    other = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(turned), links=True,
+                          link_turns=True)
+    cost = np.asarray(other.the_map.cost)
+    assert not any(np.isfinite(cost[i, i + 5]) or np.isfinite(cost[i + 5, i]) for i in range(4))
+
+
+def test_link_offset_subtracts_the_turns_of_the_links_passed():
+    """`link_offset`: the robot's heading against view 0 (from the image's shift), less view
+    5's heading against view 0 (the link's shift), is its heading against view 5."""
+    strips, move_from, actions = _two_legs(np.random.default_rng(0))
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), links=True)
+    plan = repeat.graph.Plan(nodes=jnp.asarray([0, 5, 6] + [-1] * 7, jnp.int32), num_nodes=jnp.int32(3),
+                             actions=jnp.zeros((10, 2)), assoc_index=jnp.full(10, -1, jnp.int32),
+                             reachable=jnp.bool_(True))
+    image_shift = jnp.zeros(10, jnp.int32).at[0].set(-2)  # the image matches view 0 at -2 px
+    got = float(repeat.link_offset(vm, plan, jnp.int32(1), image_shift))
+    want = repeat.views.heading_offset(-2) - repeat.views.heading_offset(3)
+    np.testing.assert_allclose(got, float(want), rtol=1e-6)
+    np.testing.assert_allclose(float(repeat.link_offset(vm, plan, jnp.int32(0), image_shift)),
+                               float(repeat.views.heading_offset(-2)), rtol=1e-6)

@@ -40,7 +40,7 @@ from soiam_jax.navigators.viewmap import ViewMap
 
 Array = jax.Array
 RAD_PER_PX = views.RAD_PER_PX
-TURN_RAD_PER_UNIT = 2.361  # yaw turned by the action (-u, u) held 0.5 s, per unit u (measured; tests/test_repeat.py)
+TURN_RAD_PER_UNIT = viewmap.TURN_RAD_PER_UNIT
 
 
 def turn_action(angle: Array, seconds: float = 0.5) -> Array:
@@ -50,7 +50,7 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
-@pytree_dataclass(static=("max_moves", "max_shift", "blur"))
+@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -65,6 +65,7 @@ class RepeatNavigator:
     search_turn: float = 0.48
     recognise: float = float("inf")  # a view is a stored place only within this × the map's scale
     blur: float = 0.0  # the view map's smoothing, applied to each image too (`viewmap.smooth`)
+    link_heading: bool = False  # links passed without a move carry their heading offset (`link_offset`)
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
@@ -105,6 +106,8 @@ class RepeatNavigator:
         here = jnp.where(plan.reachable, here, jnp.argmin(dmin))
         at_goal = plan.reachable & (first_move >= plan.num_nodes - 1)
         offset = views.heading_offset(smin[here])
+        if self.link_heading:  # the heading against the view seen, less the turns the links passed stand for
+            offset = jnp.where(plan.reachable, link_offset(vm, plan, first_move, smin), offset)
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
@@ -133,6 +136,18 @@ def first_move_of(view_map: ViewMap, plan) -> Array:
     k = jnp.arange(nodes.shape[0])
     step = (k < plan.num_nodes - 1) & (view_map.the_map.support[nodes, jnp.roll(nodes, -1)] > 0)
     return jnp.where(jnp.any(step), jnp.argmax(step), jnp.maximum(plan.num_nodes - 1, 0)).astype(jnp.int32)
+
+
+def link_offset(view_map: ViewMap, plan, first_move: Array, shift: Array) -> Array:
+    """The robot's heading minus that of view `plan.nodes[first_move]`, reached from the plan's
+    first view (the one the image was matched to, at `shift` [N] pixels) over the links
+    before it: each link i -> j adds view j's heading minus view i's (the shift at which j's
+    window matches i's strip, `ViewMap.shift`), so the correction turn faces the view the
+    next recorded move starts from."""
+    nodes = jnp.maximum(plan.nodes, 0)
+    passed = jnp.arange(nodes.shape[0]) < first_move
+    turns = views.heading_offset(view_map.shift[nodes, jnp.roll(nodes, -1)])
+    return views.heading_offset(shift[nodes[0]]) - jnp.sum(jnp.where(passed, turns, 0.0))
 
 
 def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.1,

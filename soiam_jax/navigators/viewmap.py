@@ -22,6 +22,8 @@ from soiam_jax.world import camera
 
 Array = jax.Array
 STILL_COST = 1e-3  # two views joined by a move that stood still are one place: nearly free to pass
+TURN_RAD_PER_UNIT = 2.361  # yaw turned by the action (-u, u) held 0.5 s, per unit u (measured; tests/test_repeat.py)
+TURN_TOLERANCE_PX = 2.5  # a link's successors must match within this of the shift the recorded turns predict
 
 
 @pytree_dataclass(static=("remove_mean",))
@@ -54,7 +56,7 @@ def aligned_distances(strips: Array, max_shift: int = 8, remove_mean: bool = Fal
 
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
           link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0, reverse: bool = False,
-          reverse_cost: float = 1.5, remove_mean: bool = False) -> ViewMap:
+          reverse_cost: float = 1.5, remove_mean: bool = False, link_turns: bool = False) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
     no move reaches start a leg; a move whose action is zero (the robot stood still) is a
@@ -63,8 +65,10 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     `reverse_cost`: a route taught one way can be driven both ways. With `links`, views i, j
     of different legs (or more than a quarter of a leg apart) are linked both ways where
     their aligned distance is below `link_factor` × scale and their successors match too (a
-    two-view sequence). `blur` smooths every strip first (`smooth`); `remove_mean` compares
-    views with their mean gray level removed."""
+    two-view sequence); with `link_turns`, the successors must also match at the shift that
+    the two recorded moves' turns predict (a look-alike at another heading is no link).
+    `blur` smooths every strip first (`smooth`); `remove_mean` compares views with their
+    mean gray level removed."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
@@ -92,6 +96,13 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
         has_next = reached[jnp.minimum(idx + 1, n - 1)] & (idx + 1 < n)
         nxt = jnp.minimum(idx + 1, n - 1)
         linked = close & close[nxt][:, nxt] & has_next[:, None] & has_next[None, :]
+        if link_turns:  # view j's heading minus view i's, now and after each view's recorded move
+            turn = jnp.zeros(n).at[move_from].set(TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2)
+            now = views.heading_offset(shift)
+            after = views.heading_offset(shift[nxt][:, nxt])
+            predicted = now + turn[None, :] - turn[:, None]
+            miss = jnp.abs((after - predicted + jnp.pi) % (2 * jnp.pi) - jnp.pi)
+            linked = linked & (miss <= TURN_TOLERANCE_PX * views.RAD_PER_PX)
         linked = linked | linked.T
         cost = jnp.where(linked & ~moves & ~backs & ~still, link_cost, cost)
     driven = moves | backs

@@ -110,7 +110,10 @@ def _with_pose(world: World, data: mjx.Data, x, y, yaw) -> mjx.Data:
     r = world.root
     qpos = data.qpos.at[r:r + 3].set(jnp.stack([x, y, 0.0]))
     qpos = qpos.at[r + 3:r + 7].set(jnp.stack([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)]))
-    return mjx.forward(world.mx, data.replace(qpos=qpos, qvel=jnp.zeros_like(data.qvel)))
+    # Positions only: the camera needs the bodies' and the eye's frames, and a step recomputes
+    # everything else from qpos and qvel (the full forward pass here only cost compile time).
+    data = mjx.kinematics(world.mx, data.replace(qpos=qpos, qvel=jnp.zeros_like(data.qvel)))
+    return mjx.camlight(world.mx, data)
 
 
 def reset(world: World, key: Array, spawn: int | Array = 0, random_yaw: bool = True) -> EnvState:
