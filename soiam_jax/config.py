@@ -150,7 +150,7 @@ class NavConfig:
     candidate_ratio: float = 1.25  # views within this factor of the best distance are possible places
     track_ratio: float = 0.5  # keep to the expected view while its distance is below this × the map's scale
     links: bool = False  # loop-closure links between views that match after alignment
-    link_turns: bool = False  # a link's next views must match at the shift the recorded turns predict
+    link_turns: bool = True  # a link's neighbouring views must match at the shift the recorded turns predict
     view_blur: float = 0.5  # Gaussian smoothing (std, pixels) of views before matching (sub-pixel tolerance)
     reverse: bool = False  # every recorded move may also be driven backwards (wheel speeds negated)
     remove_mean: bool = True  # views compared with their mean gray level removed (tolerates lighting)

@@ -23,7 +23,7 @@ def world():
     data.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
     mujoco.mj_forward(model, data)
     mx = mjx.put_model(model)
-    dx = mjx.forward(mx, mjx.put_data(model, data))
+    dx = jax.jit(mjx.forward)(mx, mjx.put_data(model, data))  # compiled: run eagerly it took a minute
     return model, data, mx, dx
 
 

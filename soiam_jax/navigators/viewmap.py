@@ -96,19 +96,38 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
         has_next = reached[jnp.minimum(idx + 1, n - 1)] & (idx + 1 < n)
         nxt = jnp.minimum(idx + 1, n - 1)
         linked = close & close[nxt][:, nxt] & has_next[:, None] & has_next[None, :]
-        if link_turns:  # view j's heading minus view i's, now and after each view's recorded move
-            turn = jnp.zeros(n).at[move_from].set(TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2)
-            now = views.heading_offset(shift)
-            after = views.heading_offset(shift[nxt][:, nxt])
-            predicted = now + turn[None, :] - turn[:, None]
-            miss = jnp.abs((after - predicted + jnp.pi) % (2 * jnp.pi) - jnp.pi)
-            linked = linked & (miss <= TURN_TOLERANCE_PX * views.RAD_PER_PX)
+        if link_turns:
+            linked = _turns_agree(close, shift, move_from, actions, reached, nxt)
         linked = linked | linked.T
         cost = jnp.where(linked & ~moves & ~backs & ~still, link_cost, cost)
     driven = moves | backs
     the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
                         support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
     return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean)
+
+
+def _turns_agree(close: Array, shift: Array, move_from: Array, actions: Array, reached: Array, nxt: Array) -> Array:
+    """[N, N] bool: views i, j that match (`close`) and whose neighbours match too, at the
+    shift the recorded turns predict: i's next view against j's next view (the legs turned
+    the same way) or against j's previous one (they turned opposite ways, as the guide's
+    clockwise and counter-clockwise legs do on their rings at the centre). A look-alike at
+    another heading fails the prediction."""
+    n = close.shape[0]
+    idx = jnp.arange(n)
+    turn = jnp.zeros(n).at[move_from].set(TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2)
+    prv = jnp.maximum(idx - 1, 0)
+    has_next = reached[nxt] & (idx + 1 < n)
+    has_prev = reached  # a view some move reaches has a previous view
+    now = views.heading_offset(shift)  # [i, j]: view j's heading minus view i's
+
+    def agree(j_side, j_turn, exists):
+        predicted = now + j_turn[None, :] - turn[:, None]  # after i's move and j's move (or j's last one undone)
+        miss = jnp.abs((views.heading_offset(shift[nxt][:, j_side]) - predicted + jnp.pi) % (2 * jnp.pi) - jnp.pi)
+        return close[nxt][:, j_side] & (miss <= TURN_TOLERANCE_PX * views.RAD_PER_PX) & exists[None, :]
+
+    forward = agree(nxt, turn, has_next)
+    backward = agree(prv, -turn[prv], has_prev)
+    return close & has_next[:, None] & (forward | backward)
 
 
 def components(cost: Array) -> Array:
