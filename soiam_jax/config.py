@@ -156,11 +156,12 @@ class NavConfig:
     remove_mean: bool = True  # views compared with their mean gray level removed (tolerates lighting)
     recognise: float = float("inf")  # an image is a stored place only within this × the view map's scale
     link_heading: bool = False  # the heading correction also turns by the links a plan passes without a move
+    goal_accept: float = 0.75  # a goal image is on the view map only within this × its scale of some view
     repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
-                          positive=("sigma", "candidate_ratio", "track_ratio", "recognise"),
+                          positive=("sigma", "candidate_ratio", "track_ratio", "recognise", "goal_accept"),
                           non_negative=("failure_penalty", "repeat_penalty", "view_blur"))
         if not 0 <= self.max_shift <= 8:
             problems.append(f"max_shift must be in 0..8 pixels, got {self.max_shift}")

@@ -32,7 +32,7 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     dotted = {f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)}
     new = {"nav.navigator", "nav.max_shift", "nav.correct_heading", "nav.candidate_ratio", "nav.track_ratio",
            "nav.links", "nav.repeat_penalty", "nav.view_blur", "nav.reverse", "nav.remove_mean",
-           "nav.recognise", "nav.link_heading", "nav.link_turns", "explore.guide_face_place"}  # fields earlier versions did not have
+           "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "explore.guide_face_place"}  # fields earlier versions did not have
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config
