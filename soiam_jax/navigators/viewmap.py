@@ -23,7 +23,7 @@ from soiam_jax.world import camera
 Array = jax.Array
 STILL_COST = 1e-3  # two views joined by a move that stood still are one place: nearly free to pass
 TURN_RAD_PER_UNIT = 2.361  # yaw turned by the action (-u, u) held 0.5 s, per unit u (measured; tests/test_repeat.py)
-TURN_TOLERANCE_PX = 2.5  # a link's successors must match within this of the shift the recorded turns predict
+TURN_TOLERANCE_PX = 2.5  # a link's neighbours must match within this of the shift the recorded turns predict
 
 
 @pytree_dataclass(static=("remove_mean",))
@@ -65,8 +65,9 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     `reverse_cost`: a route taught one way can be driven both ways. With `links`, views i, j
     of different legs (or more than a quarter of a leg apart) are linked both ways where
     their aligned distance is below `link_factor` × scale and their successors match too (a
-    two-view sequence); with `link_turns`, the successors must also match at the shift that
-    the two recorded moves' turns predict (a look-alike at another heading is no link).
+    two-view sequence); with `link_turns`, i's next view must match j's next or previous
+    view at the shift the recorded turns predict (`_turns_agree`: a look-alike at another
+    heading is no link).
     `blur` smooths every strip first (`smooth`); `remove_mean` compares views with their
     mean gray level removed."""
     strips = smooth(strips, blur)
