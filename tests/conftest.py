@@ -10,6 +10,8 @@ the unit tier alone, `pytest -m statistical` the statistical one.
 """
 
 import os
+import pathlib
+import subprocess
 import sys
 
 import pytest
@@ -24,10 +26,48 @@ def _tier(item) -> int:
     return 0 if item.get_closest_marker("statistical") else 1 if item.get_closest_marker("integration") else 2
 
 
+# Files that run on one worker, so that they share its session fixtures (the tiny sweep).
+SAME_WORKER = {"test_notebooks.py": "test_sweep.py"}
+
+
 def pytest_collection_modifyitems(config, items):
-    """Mark the integration files, then run the longest tiers first: with one file per worker
-    (`--dist loadfile`), the statistical files start at once instead of ending the run alone."""
+    """Mark the integration files, send each file to one worker (`--dist loadgroup`, one
+    group per file or per set of files in `SAME_WORKER`), then run the longest tiers first:
+    the statistical files start at once instead of ending the run alone."""
     for item in items:
-        if item.get_closest_marker("statistical") is None and os.path.basename(str(item.fspath)) in INTEGRATION:
+        name = os.path.basename(str(item.fspath))
+        if item.get_closest_marker("statistical") is None and name in INTEGRATION:
             item.add_marker(pytest.mark.integration)
+        item.add_marker(pytest.mark.xdist_group(SAME_WORKER.get(name, name)))
     items.sort(key=_tier)  # stable: each file's tests keep their order
+
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+SWEEP = [sys.executable, str(ROOT / "scripts" / "sweep.py")]
+# The tiny sweep: the tour (the main job's protocol) shrunk to seconds of running.
+TINY = ["--quick", "--set", "explore.moves=12", "--set", "explore.guide_leg_moves=6", "--set", "nav.moves=4",
+        "--set", "eval.queries_per_place=1", "--no-progress"]
+TINY_SEEDS = 4
+
+
+def sweep_env(cache, devices=1):
+    """A sweep subprocess's environment: CPU, `devices` host devices, compiled programs cached in `cache`."""
+    env = dict(os.environ, SOIAM_JAX_CACHE=str(cache), JAX_PLATFORMS="cpu")
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+    return env
+
+
+@pytest.fixture(scope="session")
+def sweep_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("xla-cache")
+
+
+@pytest.fixture(scope="session")
+def tiny_sweep(tmp_path_factory, sweep_cache):
+    """`TINY_SEEDS` seeds of the tiny sweep on one device, one seed per call: the reference
+    rows of the sweep tests and the run the notebooks load."""
+    out = tmp_path_factory.mktemp("tiny-sweep") / "run"
+    done = subprocess.run(SWEEP + TINY + ["--seeds", str(TINY_SEEDS), "--chunk", "1", "--out", str(out)],
+                          capture_output=True, text=True, env=sweep_env(sweep_cache), timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return out

@@ -1,6 +1,6 @@
 """The notebooks in notebooks/ run headless (nbclient) against one tiny sweep.
 
-One module-scoped sweep (`scripts/sweep.py --quick --seeds 2 --chunk 2`) is shared by the
+The tiny sweep of the sweep tests (`conftest.tiny_sweep`, 4 seeds) is shared by the
 three notebooks. Each notebook ends with a cell that prints one JSON line of what it found;
 the tests read it back and check it against the sweep's own results.json. The kernel is
 this interpreter: a kernelspec written for the test (first on JUPYTER_PATH) runs
@@ -11,10 +11,11 @@ import json
 import math
 import os
 import pathlib
-import subprocess
 import sys
 
 import pytest
+
+from conftest import TINY_SEEDS
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -45,14 +46,9 @@ def kernel(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory):
-    out = tmp_path_factory.mktemp("notebook-sweep") / "run"
-    cmd = [sys.executable, str(ROOT / "scripts" / "sweep.py"), "--quick", "--seeds", "2", "--chunk", "2",
-           "--navigator", "paper", "--set", "explore.guide_leg_moves=8", "--set", "nav.moves=4",
-           "--out", str(out), "--no-progress"]  # the notebooks navigate the loaded memories with the paper's
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1200, check=False)
-    assert proc.returncode == 0, f"sweep failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
-    return out
+def sweep(tiny_sweep):
+    """The tiny sweep of the sweep tests (conftest.py: one run per worker, shared)."""
+    return tiny_sweep
 
 
 def execute(name: str, kernel: str, **env) -> nbformat.NotebookNode:
@@ -121,7 +117,7 @@ def test_compare_sweeps(sweep, kernel):
     nb = execute("03_compare_sweeps.ipynb", kernel, SOIAM_RUN_A=str(sweep), SOIAM_RUN_B=str(sweep))
     found = last_json(nb)
     summary = json.loads((sweep / "results.json").read_text())["summary"]
-    assert found["seeds"] == [2, 2]
+    assert found["seeds"] == [TINY_SEEDS, TINY_SEEDS]
     assert set(found["metrics"]) == set(summary)
     for name, (a, b) in found["metrics"].items():
         want = summary[name]["value"]
