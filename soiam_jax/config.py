@@ -157,12 +157,15 @@ class NavConfig:
     recognise: float = float("inf")  # an image is a stored place only within this × the view map's scale
     link_heading: bool = False  # the heading correction also turns by the links a plan passes without a move
     goal_accept: float = 0.75  # a goal image is on the view map only within this × its scale of some view
+    goal_ratio: float = 1.0  # a goal image names every view within this × its nearest view's distance
     repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
                           positive=("sigma", "candidate_ratio", "track_ratio", "recognise", "goal_accept"),
                           non_negative=("failure_penalty", "repeat_penalty", "view_blur"))
+        if not self.goal_ratio >= 1.0:
+            problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:
             problems.append(f"max_shift must be in 0..8 pixels, got {self.max_shift}")
         if not -1.0 <= self.brightness <= 1.0:

@@ -22,6 +22,7 @@ def test_dotted_overrides_are_typed_and_validated_per_group():
                          (["nav.sigma=inf"], "not finite"), (["eval.baseline=maybe"], "true or false"),
                          (["nav.goal_by=smell"], "nav.goal_by must be one of image, word"),
                          (["nav.moves=0"], "nav.moves must be at least 1"),
+                         (["nav.goal_ratio=0.9"], "goal_ratio must be at least 1"),
                          (["explore.policy=guide", "explore.moves=3"], "at least guide_leg_moves"),
                          (["world.image_noise=-1"], "world.image_noise must be finite and >= 0")):
         with pytest.raises(ValueError, match=message):
@@ -32,7 +33,8 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     dotted = {f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)}
     new = {"nav.navigator", "nav.max_shift", "nav.correct_heading", "nav.candidate_ratio", "nav.track_ratio",
            "nav.links", "nav.repeat_penalty", "nav.view_blur", "nav.reverse", "nav.remove_mean",
-           "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "explore.guide_face_place"}  # fields earlier versions did not have
+           "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "nav.goal_ratio",
+           "explore.guide_face_place"}  # fields earlier versions did not have
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config

@@ -150,7 +150,7 @@ def link_offset(view_map: ViewMap, plan, first_move: Array, shift: Array) -> Arr
     return views.heading_offset(shift[nodes[0]]) - jnp.sum(jnp.where(passed, turns, 0.0))
 
 
-def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.1,
+def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.0,
                accept: float = 0.75, blur: float = 0.0) -> Array:
     """[N] bool: the stored views within `ratio` × the nearest aligned distance of a goal
     image's centre `window`; none when even the nearest is farther than `accept` × the map's
