@@ -321,7 +321,8 @@ def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: 
     shift = config.nav.max_shift
 
     def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
-        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift, ratio=config.nav.goal_ratio, accept=config.nav.goal_accept,
+        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift, ratio=config.nav.goal_ratio,
+                                                            accept=config.nav.goal_accept,
                                                             blur=config.nav.view_blur))(windows),
                        axis=0)
 

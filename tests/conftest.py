@@ -26,7 +26,7 @@ def _tier(item) -> int:
     return 0 if item.get_closest_marker("statistical") else 1 if item.get_closest_marker("integration") else 2
 
 
-# Files that run on one worker, so that they share its session fixtures (the tiny sweep).
+# Files that run on one worker, so that they share one tiny sweep (`tiny_sweep`).
 SAME_WORKER = {"test_notebooks.py": "test_sweep.py"}
 
 

@@ -45,12 +45,6 @@ def kernel(tmp_path_factory):
         yield KERNEL
 
 
-@pytest.fixture(scope="module")
-def sweep(tiny_sweep):
-    """The tiny sweep of the sweep tests (conftest.py: one run per worker, shared)."""
-    return tiny_sweep
-
-
 def execute(name: str, kernel: str, **env) -> nbformat.NotebookNode:
     """Run notebooks/<name> in a fresh kernel (cwd notebooks/, `env` added to the
     environment); a cell that raises fails the test with its traceback."""
@@ -88,10 +82,10 @@ def test_notebooks_are_committed_without_outputs():
                 assert cell.outputs == [] and cell.execution_count is None, f"{name}: strip the outputs"
 
 
-def test_load_checkpoint(sweep, kernel):
-    nb = execute("01_load_checkpoint.ipynb", kernel, SOIAM_RUN=str(sweep), SOIAM_SEED="0")
+def test_load_checkpoint(tiny_sweep, kernel):
+    nb = execute("01_load_checkpoint.ipynb", kernel, SOIAM_RUN=str(tiny_sweep), SOIAM_SEED="0")
     found = last_json(nb)
-    results = json.loads((sweep / "results.json").read_text())
+    results = json.loads((tiny_sweep / "results.json").read_text())
     row = results["per_seed"][0]
     # The memory loaded in the notebook is the one the sweep measured.
     assert found["seed"] == 0
@@ -113,10 +107,10 @@ def test_step_in_your_pipeline(kernel):
     assert images(nb) >= 2
 
 
-def test_compare_sweeps(sweep, kernel):
-    nb = execute("03_compare_sweeps.ipynb", kernel, SOIAM_RUN_A=str(sweep), SOIAM_RUN_B=str(sweep))
+def test_compare_sweeps(tiny_sweep, kernel):
+    nb = execute("03_compare_sweeps.ipynb", kernel, SOIAM_RUN_A=str(tiny_sweep), SOIAM_RUN_B=str(tiny_sweep))
     found = last_json(nb)
-    summary = json.loads((sweep / "results.json").read_text())["summary"]
+    summary = json.loads((tiny_sweep / "results.json").read_text())["summary"]
     assert found["seeds"] == [TINY_SEEDS, TINY_SEEDS]
     assert set(found["metrics"]) == set(summary)
     for name, (a, b) in found["metrics"].items():
