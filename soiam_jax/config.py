@@ -156,9 +156,13 @@ class NavConfig:
     remove_mean: bool = True  # views compared with their mean gray level removed (tolerates lighting)
     recognise: float = float("inf")  # an image is a stored place only within this × the view map's scale
     link_heading: bool = False  # the heading correction also turns by the links a plan passes without a move
-    goal_accept: float = 0.75  # a goal image is on the view map only within this × its scale of some view
+    goal_accept: float = 1.0  # a goal image is on the view map only within this × its scale of some view
     goal_ratio: float = 1.0  # a goal image names every view within this × its nearest view's distance
     repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
+    home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
+    spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
+    distinctive: bool = False  # relocalize only on views with no twin at another heading of their spot
+    sure_arrival: bool = False  # arrive only when no view outside the goal explains the image as well
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),

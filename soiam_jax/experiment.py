@@ -387,7 +387,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
                                  max_shift=config.nav.max_shift, blur=config.nav.view_blur,
                                  reverse=config.nav.reverse, remove_mean=config.nav.remove_mean,
-                                 link_turns=config.nav.link_turns)
+                                 link_turns=config.nav.link_turns, spots=config.nav.spots)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)

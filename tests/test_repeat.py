@@ -120,3 +120,98 @@ def test_link_offset_subtracts_the_turns_of_the_links_passed():
     np.testing.assert_allclose(got, float(want), rtol=1e-6)
     np.testing.assert_allclose(float(repeat.link_offset(vm, plan, jnp.int32(0), image_shift)),
                                float(repeat.views.heading_offset(-2)), rtol=1e-6)
+
+
+def _spot_exploration():
+    """Leg 1: turns on the spot (views 0-3), drives (4), turns (5), drives (6); leg 2 (7-8)
+    turns. Returns (move_from, actions)."""
+    move_from = np.array([0, 1, 2, 3, 4, 5, 7])
+    actions = np.array([[-0.1, 0.1], [-0.1, 0.1], [-0.1, 0.1], [1.0, 1.0], [0.2, -0.2], [0.9, 1.0], [-0.3, 0.3]],
+                       np.float32)
+    return move_from, actions
+
+
+def _spot_reference(move_from, actions, n):
+    """Plain NumPy: the spot of every view (first view of its run of on-the-spot moves) and
+    its heading there, summed from the recorded turns."""
+    spot, heading = np.arange(n), np.zeros(n)
+    for m, (left, right) in zip(move_from, actions):
+        if abs(left + right) < 1e-3:
+            spot[m + 1] = spot[m]
+            heading[m + 1] = heading[m] + viewmap.TURN_RAD_PER_UNIT * (right - left) / 2
+    return spot, heading
+
+
+def test_spot_headings_and_home_against_a_numpy_reference():
+    move_from, actions = _spot_exploration()
+    reached = jnp.zeros(9, bool).at[move_from + 1].set(True)
+    spot, heading = viewmap.spot_headings(jnp.asarray(move_from), jnp.asarray(actions), reached)
+    want_spot, want_heading = _spot_reference(move_from, actions, 9)
+    np.testing.assert_array_equal(np.asarray(spot), want_spot)
+    np.testing.assert_allclose(np.asarray(heading), want_heading, atol=1e-6)
+    strips = np.random.default_rng(0).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    np.testing.assert_array_equal(np.asarray(vm.home), [1, 1, 1, 1, 0, 0, 0, 1, 1])  # where each leg began
+
+
+def test_spots_join_every_two_views_of_a_spot_by_one_turn_of_their_heading_difference():
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(1).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+    cost, action = np.asarray(vm.the_map.cost), np.asarray(vm.the_map.action)
+    spot, heading = _spot_reference(move_from, actions, 9)
+    for i in range(9):
+        for j in range(9):
+            recorded = any(m == i and m + 1 == j for m in move_from)
+            if recorded:
+                assert cost[i, j] == 1.0
+            elif i != j and spot[i] == spot[j]:  # a turn on the spot: (-u, u) with u = angle / 2.361
+                u = (heading[j] - heading[i]) / viewmap.TURN_RAD_PER_UNIT
+                assert cost[i, j] == 1.0 and np.asarray(vm.the_map.support)[i, j] == 1
+                np.testing.assert_allclose(action[i, j], [-u, u], atol=1e-6)
+            else:
+                assert not np.isfinite(cost[i, j]), (i, j)
+
+
+def test_a_view_that_matches_its_spot_at_another_heading_is_ambiguous():
+    """View 3 shows what view 0 shows, though the recorded turns put it 0.71 rad away: both
+    are twins (a look-alike at another heading), the other views are not."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(2).random((9, 24, 40), dtype=np.float32)
+    strips[3] = strips[0]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    np.testing.assert_array_equal(np.asarray(vm.ambiguous), [1, 0, 0, 1, 0, 0, 0, 0, 0])
+
+
+def test_home_search_drives_back_to_where_the_leg_began_and_turns_there():
+    """The goal (leg 2's last view) is on the map but no path reaches it from leg 1: with
+    `home_search` the robot at view 5 takes the recorded move back to view 4, and at the
+    leg's start it turns on the spot to look (the search turn); without it, it searches at
+    once."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(3).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    goal = jnp.zeros(9, bool).at[8].set(True)
+    search = np.asarray(repeat.turn_action(jnp.float32(0.48)))
+    for home_search, at, want in ((True, 5, -actions[4]), (True, 0, search), (False, 5, search)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, home_search=home_search,
+                                     min_correction=float("inf"))
+        _, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[at]))
+        np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)
+
+
+def test_sure_arrival_does_not_arrive_while_a_look_alike_outside_the_goal_explains_the_image():
+    """Views 2 and 6 look alike; the goal is view 6. Without tracking, the image of either
+    could be the robot at the goal: the default arrives at once, `sure_arrival` first acts
+    from view 2 (its recorded move to view 3)."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(4).random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[2]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    for sure, outcome, want in ((False, repeat.REACHED, np.zeros(2)), (True, repeat.RUNNING, actions[2])):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, sure_arrival=sure,
+                                     min_correction=float("inf"))
+        carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[2]))
+        assert int(carry[0]) == outcome
+        np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)

@@ -36,6 +36,7 @@ def make(nav: NavConfig, knowledge: Knowledge, goal_mask) -> Navigator:
         return RepeatNavigator(view_map=knowledge.view_map, goal=goal_mask, max_moves=nav.moves,
                                max_shift=nav.max_shift, candidate_ratio=nav.candidate_ratio,
                                track_ratio=nav.track_ratio, failure_penalty=nav.repeat_penalty, blur=nav.view_blur,
-                               recognise=nav.recognise, link_heading=nav.link_heading,
+                               recognise=nav.recognise, link_heading=nav.link_heading, home_search=nav.home_search,
+                               distinctive=nav.distinctive, sure_arrival=nav.sure_arrival,
                                min_correction=float(repeat.RAD_PER_PX * 0.75) if nav.correct_heading else float("inf"))
     raise ValueError(f"unknown navigator {nav.navigator!r}")

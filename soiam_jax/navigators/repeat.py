@@ -50,7 +50,7 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
-@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading"))
+@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -66,6 +66,9 @@ class RepeatNavigator:
     recognise: float = float("inf")  # a view is a stored place only within this × the map's scale
     blur: float = 0.0  # the view map's smoothing, applied to each image too (`viewmap.smooth`)
     link_heading: bool = False  # links passed without a move carry their heading offset (`link_offset`)
+    home_search: bool = False  # no path to the goal: drive back to where a leg began, and search there
+    distinctive: bool = False  # not tracking a view: only views without a twin at another heading of their spot
+    sure_arrival: bool = False  # not tracking a view: arrive only when no candidate outside the goal remains
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
@@ -95,16 +98,28 @@ class RepeatNavigator:
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
         failed = failed.at[slot].set(jnp.stack([jnp.maximum(came_from, 0), expected]), mode="drop")
         replans = replans + lost_track.astype(jnp.int32)
-        candidates = jnp.where(tracking, jnp.arange(n) == expected, dmin <= self.candidate_ratio * best)
-        plan = graph.plan_multi(distrusted(vm.the_map, failed, self.failure_penalty), candidates, self.goal)
+        free = ~vm.ambiguous if self.distinctive else jnp.ones(n, bool)
+        best_free = jnp.min(jnp.where(free, dmin, jnp.inf))
+        candidates = jnp.where(tracking, jnp.arange(n) == expected, free & (dmin <= self.candidate_ratio * best_free))
+        if self.sure_arrival:  # a look-alike of the goal could explain the image: plan from the others first
+            elsewhere = candidates & ~self.goal
+            candidates = jnp.where(jnp.any(elsewhere), elsewhere, candidates)
+        trusted = distrusted(vm.the_map, failed, self.failure_penalty)
+        plan = graph.plan_multi(trusted, candidates, self.goal)
         known = best <= self.recognise * vm.scale  # else no stored view is this place: the robot is off its map
         plan = dataclasses.replace(plan, reachable=plan.reachable & known)
         first = jax.tree.map(lambda a, b: jnp.where(running & (moves == 0), a, b), plan, first)
+        homing = jnp.bool_(False)
+        if self.home_search:  # the goal is on the map but not reachable from here: go where the legs began
+            home = graph.plan_multi(trusted, candidates, vm.home)
+            homing = (~plan.reachable & known & jnp.any(self.goal) & home.reachable
+                      & (first_move_of(vm, home) < home.num_nodes - 1))
+            plan = jax.tree.map(lambda a, b: jnp.where(homing, a, b), home, plan)
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
         here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]
         here = jnp.where(plan.reachable, here, jnp.argmin(dmin))
-        at_goal = plan.reachable & (first_move >= plan.num_nodes - 1)
+        at_goal = plan.reachable & (first_move >= plan.num_nodes - 1) & ~homing
         offset = views.heading_offset(smin[here])
         if self.link_heading:  # the heading against the view seen, less the turns the links passed stand for
             offset = jnp.where(plan.reachable, link_offset(vm, plan, first_move, smin), offset)

@@ -24,6 +24,8 @@ Array = jax.Array
 STILL_COST = 1e-3  # two views joined by a move that stood still are one place: nearly free to pass
 TURN_RAD_PER_UNIT = 2.361  # yaw turned by the action (-u, u) held 0.5 s, per unit u (measured; tests/test_repeat.py)
 TURN_TOLERANCE_PX = 2.5  # a link's neighbours must match within this of the shift the recorded turns predict
+SPIN_MAX = 1.2  # rad: the largest turn on the spot one move of a spot's edges stands for (u ≈ 0.5)
+TWIN_RAD = 0.5  # two views of one spot that match this far from their recorded heading difference are twins
 
 
 @pytree_dataclass(static=("remove_mean",))
@@ -35,6 +37,8 @@ class ViewMap:
     shift: Array  # [N, N] int32 shift at which view j's window matches view i's strip (links)
     scale: Array  # median aligned distance between views of different legs (or far apart)
     remove_mean: bool = False  # views compared with their mean gray level removed (`views.shifted_distances`)
+    home: Array | None = None  # [N] bool views where a leg began: its first, and those turned to on the spot from it
+    ambiguous: Array | None = None  # [N] bool views that match another view of their spot at another heading
 
 
 def smooth(strips: Array, blur: float) -> Array:
@@ -56,7 +60,8 @@ def aligned_distances(strips: Array, max_shift: int = 8, remove_mean: bool = Fal
 
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
           link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0, reverse: bool = False,
-          reverse_cost: float = 1.5, remove_mean: bool = False, link_turns: bool = False) -> ViewMap:
+          reverse_cost: float = 1.5, remove_mean: bool = False, link_turns: bool = False,
+          spots: bool = False) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
     no move reaches start a leg; a move whose action is zero (the robot stood still) is a
@@ -69,7 +74,9 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     view at the shift the recorded turns predict (`_turns_agree`: a look-alike at another
     heading is no link).
     `blur` smooths every strip first (`smooth`); `remove_mean` compares views with their
-    mean gray level removed."""
+    mean gray level removed. With `spots`, the views a leg took while turning on the spot are
+    one place seen at the headings its recorded turns give (a panorama): any two of them
+    within `SPIN_MAX` are joined by one turn of their heading difference (`spot_headings`)."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
@@ -91,6 +98,12 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     dist, shift = aligned_distances(strips, max_shift, remove_mean)
     apart = (leg[None, :] != leg[:, None]) | (jnp.abs(step[None, :] - step[:, None]) > jnp.maximum(leg_len // 4, 2))
     scale = jnp.nanmedian(jnp.where(apart, dist, jnp.nan))
+    spot, heading = spot_headings(move_from, actions, reached)
+    home = spot == leg_start
+    same_spot = (spot[:, None] == spot[None, :]) & ~jnp.eye(n, dtype=bool)
+    turn = jnp.angle(jnp.exp(1j * (heading[None, :] - heading[:, None])))  # [i, j]: view j's heading minus i's
+    misfit = jnp.abs(jnp.angle(jnp.exp(1j * (turn - views.heading_offset(shift)))))
+    ambiguous = jnp.any(same_spot & (dist < link_factor * scale) & (misfit > TWIN_RAD), axis=1)
     cost = jnp.where(moves, 1.0, jnp.where(backs, reverse_cost, jnp.where(still, STILL_COST, jnp.inf)))
     if links:
         close = apart & (dist < link_factor * scale)
@@ -101,10 +114,36 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
             linked = _turns_agree(close, shift, move_from, actions, reached, nxt)
         linked = linked | linked.T
         cost = jnp.where(linked & ~moves & ~backs & ~still, link_cost, cost)
-    driven = moves | backs
+    if spots:  # a turn on the spot between any two views of one spot (a tiny one: the same view)
+        spin = same_spot & ~moves & ~backs & ~still & (jnp.abs(turn) <= SPIN_MAX)
+        # Views of one spot that match where their recorded turns say are one view: the heading
+        # correction turns the rest (the images measure a small turn better than odometry does).
+        alike = (dist < link_factor * scale) & (misfit <= TWIN_RAD)
+        tiny = spin & ((jnp.abs(turn) < 0.1) | alike | alike.T)
+        u = turn / TURN_RAD_PER_UNIT
+        action = jnp.where((spin & ~tiny)[..., None], jnp.stack([-u, u], axis=-1), action)
+        cost = jnp.where(tiny, STILL_COST, jnp.where(spin, 1.0, cost))
+    else:
+        spin = tiny = jnp.zeros((n, n), bool)
+    driven = moves | backs | (spin & ~tiny)
     the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
                         support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
-    return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean)
+    return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean, home=home,
+                   ambiguous=ambiguous)
+
+
+def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Array, Array]:
+    """([N] int32 spot, [N] heading): every view's spot (the first view of its run of moves
+    on the spot, within one leg) and its heading there relative to that first view, the sum
+    of the recorded turns in between (`TURN_RAD_PER_UNIT` per unit of (-u, u)): odometry."""
+    n = reached.shape[0]
+    idx = jnp.arange(n)
+    on_the_spot = jnp.abs(actions[:, 0] + actions[:, 1]) < 1e-3
+    drove = jnp.zeros(n, bool).at[move_from + 1].set(~on_the_spot)
+    turned = jnp.zeros(n).at[move_from + 1].set(jnp.where(on_the_spot, TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2, 0.0))
+    spot = jax.lax.cummax(jnp.where(~reached | drove, idx, 0))
+    total = jnp.cumsum(turned)
+    return spot.astype(jnp.int32), total - total[spot]
 
 
 def _turns_agree(close: Array, shift: Array, move_from: Array, actions: Array, reached: Array, nxt: Array) -> Array:
