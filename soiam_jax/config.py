@@ -163,6 +163,7 @@ class NavConfig:
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
     distinctive: bool = False  # relocalize only on views with no twin at another heading of their spot
     sure_arrival: bool = False  # arrive only when no view outside the goal explains the image as well
+    sequence: bool = False  # re-localize on views one edge from the last candidates while one of them matches
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),

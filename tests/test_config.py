@@ -35,7 +35,7 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
            "nav.links", "nav.repeat_penalty", "nav.view_blur", "nav.reverse", "nav.remove_mean",
            "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "nav.goal_ratio",
            "explore.guide_face_place", "nav.home_search", "nav.spots", "nav.distinctive",
-           "nav.sure_arrival"}  # fields earlier versions did not have
+           "nav.sure_arrival", "nav.sequence"}  # fields earlier versions did not have
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config

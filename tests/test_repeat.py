@@ -215,3 +215,20 @@ def test_sure_arrival_does_not_arrive_while_a_look_alike_outside_the_goal_explai
         carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[2]))
         assert int(carry[0]) == outcome
         np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)
+
+
+def test_sequence_keeps_to_the_look_alike_one_move_from_where_the_robot_was():
+    """Views 1 and 6 look alike. A robot last placed at view 0 (say, before a move it lost
+    track of) that sees them takes both as candidates by default; with `sequence` only view
+    1, one recorded move from view 0. With no candidate one edge away it takes them all."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(5).random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[1]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[8].set(True)
+    for sequence, last_at, want in ((False, 0, {1, 6}), (True, 0, {1, 6} & {0, 1}), (True, 8, {1, 6})):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, sequence=sequence)
+        carry = nav.init(jax.random.key(0))
+        carry = carry[:-1] + (jnp.arange(9) == last_at,)
+        carry, _ = nav.decide(carry, jnp.asarray(strips[1]))
+        assert set(np.flatnonzero(np.asarray(carry[-1]))) == want, (sequence, last_at)

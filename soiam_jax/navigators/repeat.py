@@ -50,7 +50,7 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
-@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival"))
+@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -69,17 +69,18 @@ class RepeatNavigator:
     home_search: bool = False  # no path to the goal: drive back to where a leg began, and search there
     distinctive: bool = False  # not tracking a view: only views without a twin at another heading of their spot
     sure_arrival: bool = False  # not tracking a view: arrive only when no candidate outside the goal remains
+    sequence: bool = False  # re-localizing: keep to views one edge from the last candidates while one matches
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
-        search turns in a row)."""
+        search turns in a row, last candidates)."""
         del key
         n = self.goal.shape[0]
         return (jnp.int32(RUNNING), jnp.int32(0), jnp.int32(0), jnp.int32(-1), jnp.int32(-1),
-                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0))
+                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0), jnp.ones(n, bool))
 
     def decide(self, carry, image: Array):
-        outcome, moves, replans, expected, acted_at, failed, first, searched = carry
+        outcome, moves, replans, expected, acted_at, failed, first, searched, last = carry
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
@@ -100,7 +101,13 @@ class RepeatNavigator:
         replans = replans + lost_track.astype(jnp.int32)
         free = ~vm.ambiguous if self.distinctive else jnp.ones(n, bool)
         best_free = jnp.min(jnp.where(free, dmin, jnp.inf))
-        candidates = jnp.where(tracking, jnp.arange(n) == expected, free & (dmin <= self.candidate_ratio * best_free))
+        near = free & (dmin <= self.candidate_ratio * best_free)
+        if self.sequence:  # a two-image sequence: views one edge from where the robot may have been
+            edge = jnp.isfinite(vm.the_map.cost)
+            reach = last | jnp.any((edge | edge.T) & last[:, None], axis=0)
+            kept = free & reach & (near | (dmin <= self.track_ratio * vm.scale))
+            near = jnp.where(jnp.any(kept), kept, near)
+        candidates = jnp.where(tracking, jnp.arange(n) == expected, near)
         if self.sure_arrival:  # a look-alike of the goal could explain the image: plan from the others first
             elsewhere = candidates & ~self.goal
             candidates = jnp.where(jnp.any(elsewhere), elsewhere, candidates)
@@ -136,11 +143,12 @@ class RepeatNavigator:
         expected = jnp.where(go & plan.reachable, jnp.where(correct, here, nxt), -1)
         acted_at = jnp.where(go, here, acted_at)
         step = go.astype(jnp.int32)
-        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched)
+        last = jnp.where(go, candidates, last)
+        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry) -> dict:
-        outcome, moves, replans, _, _, _, first, _ = carry
+        outcome, moves, replans, _, _, _, first, _, _ = carry
         return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
 
 
