@@ -13,7 +13,12 @@ Built from known pieces (docs/findings.md measures each):
   `failure_penalty` more when replanning;
 - search: with no path from any candidate it turns on the spot and looks again, for one
   full turn; then (or at once when no stored view shows the goal) the run ends NO_PATH,
-  or LOST when no stored view was within `recognise` × the map's scale (off the map).
+  or LOST when no stored view was within `recognise` × the map's scale (off the map);
+- options (off by default): `home_search` drives back to where the legs began before
+  searching, where views of other legs or phases may lead on; `distinctive` re-localizes
+  only on views without a twin at another heading of their spot (`ViewMap.ambiguous`);
+  `sure_arrival` does not arrive while a candidate outside the goal explains the image;
+  `sequence` keeps a re-localizing robot to views one edge from its last candidates.
 It reads only its camera and its view map; the goal is a set of views.
 """
 

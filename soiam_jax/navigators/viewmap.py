@@ -140,7 +140,8 @@ def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Arr
     idx = jnp.arange(n)
     on_the_spot = jnp.abs(actions[:, 0] + actions[:, 1]) < 1e-3
     drove = jnp.zeros(n, bool).at[move_from + 1].set(~on_the_spot)
-    turned = jnp.zeros(n).at[move_from + 1].set(jnp.where(on_the_spot, TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2, 0.0))
+    turn = TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2
+    turned = jnp.zeros(n).at[move_from + 1].set(jnp.where(on_the_spot, turn, 0.0))
     spot = jax.lax.cummax(jnp.where(~reached | drove, idx, 0))
     total = jnp.cumsum(turned)
     return spot.astype(jnp.int32), total - total[spot]
