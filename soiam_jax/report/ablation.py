@@ -22,6 +22,7 @@ VARIANTS = (
     ("  without smoothing", {"nav.navigator": "repeat", "nav.view_blur": 0.0}),
     ("  without mean removal (lighting-sensitive)", {"nav.navigator": "repeat", "nav.remove_mean": False}),
     ("  without candidates (nearest view only)", {"nav.navigator": "repeat", "nav.candidate_ratio": 1.0}),
+    ("  without spots (views turned on the spot as separate places)", {"nav.navigator": "repeat", "nav.spots": False}),
     ("  with loop-closure links", {"nav.navigator": "repeat", "nav.links": True}),
     ("  with links and reverse moves", {"nav.navigator": "repeat", "nav.links": True, "nav.reverse": True}),
     ("repeat navigator, image noise 0.08 while navigating", {"nav.navigator": "repeat", "nav.image_noise": 0.08}),
