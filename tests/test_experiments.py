@@ -6,7 +6,7 @@ the true poses); one compilation serves every seed; the same key gives the same 
 Experiment 2's second phase continues from the first one's memories; Experiment 3's
 commands parse and its words name places of the map. Success against the random-walk
 baseline is asserted in the statistical tier, in the two protocols where it is clearly above
-it (guided training in the Experiment 1 room, the main job's tour, 16 seeds; Experiment 4
+it (guided training in the Experiment 1 room, the main job's tour, 12 seeds; Experiment 4
 with the paper-faithful options, 32 seeds); elsewhere it is measured in results/REPORT.md
 and printed here, and the README says why it is low.
 """
@@ -39,13 +39,13 @@ def _tasks(commands):
 @pytest.fixture(scope="module")
 def guided():
     """Experiment 4's setting (a guided tour of the four rooms) tasked with Experiment 3's
-    commands (start at a place, goal by word), one exploration navigated by the paper's
-    navigator with the camera and with perfect recognition (the ablation): one program,
-    `experiment.run_navigators`. (The repeat navigator's runs are checked the same way in
-    the statistical tier.)"""
+    commands (start at a place, goal by word), navigated by the paper's navigator with
+    perfect recognition (the ablation, `nav.perception="oracle"`): the whole pipeline, with
+    an oracle in place of the camera at each move. (The navigators' runs with the camera are
+    checked the same way in the statistical tier.)"""
     camera = experiment.Config().replace({**GUIDED_TINY, "world.scene": "exp3_symbols", "nav.goal_by": "word",
                                           "eval.tasks": _tasks(COMMANDS), "explore.guide_targets": WORDS[:4]})
-    configs = (camera, camera.replace({"nav.perception": "oracle"}))
+    configs = (camera.replace({"nav.perception": "oracle"}),)
     world = experiment.load_world(camera)
     fn = jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))
     keys = jax.random.split(jax.random.key(0), 3)
@@ -80,6 +80,9 @@ def test_exp2_second_phase_continues_from_the_first():
     s1, s2, t1, t2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
     # Phase 1 never crosses the red wall at x = 0.2, phase 2 never the blue one at x = -0.2.
     assert (np.asarray(t1.poses)[..., 0] < 0.2).all() and (np.asarray(t2.poses)[..., 0] > -0.2).all()
+    # The default exploration is the uniform random walk, not the wander (test_policies).
+    actions = np.asarray(t1.actions)
+    assert config.explore.walk == "uniform" and (actions.max(-1) < 0.999).any() and actions.mean() < 0.5
     # Phase 2 keeps phase 1's nodes and adds its own (no deletion by default).
     alive1, alive2 = np.asarray(s1.places.alive), np.asarray(s2.places.alive)
     assert (alive2 >= alive1).all() and (alive2.sum(-1) > alive1.sum(-1)).all()
@@ -172,7 +175,7 @@ def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose(guide
     its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed here in NumPy from the
     episode's true poses and the trace; the ground-truth metrics hold as with the camera."""
     configs, world, _, _, outs = guided
-    config, out = configs[1], outs[1]
+    config, out = configs[0], outs[0]
     m = check_outcomes_and_ground_truth(world, config, out)
     shots = np.asarray(out["trace"].poses, np.float64)  # [S, N, 3]
     windows = np.asarray(out["trace"].windows)  # [S, N, 576]

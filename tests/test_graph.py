@@ -101,13 +101,14 @@ def test_plan_multi_with_one_source_and_target_is_plan():
                         action=jnp.asarray(rng.normal(size=(c, c, 2)) * edges[..., None], jnp.float32),
                         places=jnp.asarray(rng.random(c) < 0.9))
     slots = np.arange(c)
+    plan, plan_multi = jax.jit(graph.plan), jax.jit(graph.plan_multi)  # compiled once: eager, it took 28 s
     for src, dst in rng.integers(0, c, (30, 2)):
-        one = graph.plan(the_map, src, dst)
-        multi = graph.plan_multi(the_map, jnp.asarray(slots == src), jnp.asarray(slots == dst))
+        one = plan(the_map, src, dst)
+        multi = plan_multi(the_map, jnp.asarray(slots == src), jnp.asarray(slots == dst))
         for a, b in zip(jax.tree.leaves(one), jax.tree.leaves(multi)):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    two = graph.plan_multi(the_map, jnp.asarray((slots == 0) | (slots == 1)), jnp.asarray(slots == 5))
-    best = min((graph.plan(the_map, s, 5) for s in (0, 1)), key=lambda p: (not bool(p.reachable), int(p.num_nodes)))
+    two = plan_multi(the_map, jnp.asarray((slots == 0) | (slots == 1)), jnp.asarray(slots == 5))
+    best = min((plan(the_map, s, 5) for s in (0, 1)), key=lambda p: (not bool(p.reachable), int(p.num_nodes)))
     assert bool(two.reachable) == bool(best.reachable)
     if bool(two.reachable):
         assert int(two.num_nodes) == int(best.num_nodes) and int(two.nodes[0]) in (0, 1)

@@ -1,6 +1,7 @@
 """Localization against a plain NumPy reference: the nearest node, σ_r (Eq. 12 thresholds),
 and the multi-hypothesis candidates the navigator plans from."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -57,11 +58,12 @@ def test_one_candidate_is_localize_s_place():
     state, rng = _learned(1)
     labels = memory.node_labels(state)
     seen = {True: 0, False: 0}
+    localize_, candidates = jax.jit(localize.localize), jax.jit(localize.candidates, static_argnums=4)
     for i in range(40):
         x = jnp.asarray(np.asarray(state.weights)[rng.integers(0, 64)] + rng.normal(size=8) * (0.2 if i % 2 else 4.0),
                         jnp.float32)
-        place, _, ok = localize.localize(state, x, 1.0, labels)
-        mask = np.asarray(localize.candidates(state, x, 1.0, labels, 1))
+        place, _, ok = localize_(state, x, 1.0, labels)
+        mask = np.asarray(candidates(state, x, 1.0, labels, 1))
         if bool(ok):
             assert mask.sum() == 1 and mask[int(place)]
         else:

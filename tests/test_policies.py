@@ -141,14 +141,12 @@ def test_wander_drives_ahead_turns_away_when_blocked_and_covers_the_arena():
 
 def test_experiment_rollout_uses_the_configured_walk():
     """`explore.walk="wander"` explores with `wander_action` (checked on the rollout's own
-    true poses); the default stays the uniform walk."""
+    true poses); the default stays the uniform walk (its rollout's actions are checked in
+    test_experiments' Experiment 2 test, which explores with the defaults)."""
     from soiam_jax import experiment
-    for walk in ("wander", "uniform"):
-        config = experiment.Config().replace({"explore.walk": walk, "explore.moves": 24})
-        world = experiment.load_world(config)
-        seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
-        poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
-        if walk == "wander":
-            _wander_rule_holds(poses[:-1], actions, poses[1:], config.explore.wander_steer)
-        else:
-            assert (actions.max(-1) < 0.999).any() and actions.mean() < 0.5
+    assert experiment.Config().explore.walk == "uniform"
+    config = experiment.Config().replace({"explore.walk": "wander", "explore.moves": 24})
+    world = experiment.load_world(config)
+    seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
+    poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
+    _wander_rule_holds(poses[:-1], actions, poses[1:], config.explore.wander_steer)

@@ -1,27 +1,71 @@
-"""Statistical tier: Experiment 4. Outcomes over many seeds, each asserted with a one-sided
-Fisher exact test on true successes (ground truth, recomputed from the simulator's poses),
-against the random walk with an oracle stop run on the same tasks, and between navigators
-run on the same memories (`experiment.run_navigators`)."""
+"""Statistical tier: Experiment 4's tour and Experiment 3's commands after it. Outcomes over
+many seeds, each asserted with a one-sided Fisher exact test on true successes (ground
+truth, recomputed from the simulator's poses), against the random walk with an oracle stop
+run on the same tasks, and between navigators run on the same memories and task keys (the
+evaluations of `experiment.run_navigators`).
+
+One exploration program (the tour, 8 seeds a call) serves every evaluation: 32 seeds for
+the paper's navigator, whose margin over the random walk is small, and the first 8 of them
+for the repeat navigator, whose margins are large."""
 
 import jax
+import numpy as np
 import pytest
 
-from ground_truth import greater, run_on_same_memories
-from soiam_jax import protocols
+from ground_truth import check_outcomes_and_ground_truth, concatenate, evaluate_seeds, explore_seeds, greater, report
+from soiam_jax import experiment, protocols
 
 pytestmark = pytest.mark.statistical
 
+CHUNKS, SEEDS = 4, 8  # 32 seeds, 8 a call: the CPU's fastest batch per seed
 
-def test_exp4_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
-    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms. The paper's navigator with the options
-    that follow the paper's text (measured 25/128 on the seeds of results/ABLATION.md against
-    the random walk's 12/128); the repeat navigator on the same memories and tasks (measured
-    127/128). The random walk runs beside the paper's navigator only: it does not depend on
-    the navigator."""
+
+@pytest.fixture(scope="module")
+def tour():
+    """The paper's navigator with the options that follow the paper's text on Exp 4's rooms
+    (32 seeds); the repeat navigator on the same rooms and on Exp 3's commands (`exp3_tour`,
+    its own random walk), both on the first 8 seeds. Every run's ground truth checked."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat", "eval.baseline": False})
-    m_paper, m_repeat = run_on_same_memories((paper, repeat), jax.random.split(jax.random.key(1), 32), "exp4, 32 seeds")
-    walk = m_paper["baseline_success"]
-    assert greater(m_paper["success"], walk) < 0.01
-    assert greater(m_repeat["success"], m_paper["success"]) < 0.01
+    commands = protocols.EXP3_TOUR.config("full")
+    world = experiment.load_world(paper)
+    explore, papers, repeats = (explore_seeds(world, paper), evaluate_seeds(world, paper, (paper,)),
+                                evaluate_seeds(world, paper, (repeat, commands)))
+    chunks, first = [], None
+    for i, keys in enumerate(jax.random.split(jax.random.key(1), CHUNKS * SEEDS).reshape(CHUNKS, SEEDS)):
+        state, trace = explore(keys)
+        chunks.append(jax.device_get(papers(keys, state, trace)[0]))
+        if i == 0:
+            first = jax.device_get(repeats(keys, state, trace))
+    assert explore._cache_size() == papers._cache_size() == 1  # one compilation serves every seed
+    m_paper = check_outcomes_and_ground_truth(world, paper, concatenate(chunks))
+    m_repeat, m_commands = (check_outcomes_and_ground_truth(world, c, o) for c, o in zip((repeat, commands), first))
+    report(f"exp4, {CHUNKS * SEEDS} seeds", (paper,), (m_paper,))
+    report(f"exp4 and exp3_tour, first {SEEDS} seeds", (repeat, commands), (m_repeat, m_commands))
+    return m_paper, m_repeat, m_commands
+
+
+def test_exp4_papers_navigator_beats_the_random_walk(tour):
+    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms: measured 36/128 against the random
+    walk's 10/128 (25/128 against 12/128 on the seeds of results/ABLATION.md)."""
+    m_paper, _, _ = tour
+    assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
+
+
+def test_exp4_repeat_navigator_beats_the_papers_and_the_random_walk(tour):
+    """The repeat navigator on the same memories and tasks as the paper's, first 8 seeds x 4
+    rooms (measured 128/128 on all 32 seeds; the paper's navigator 36/128)."""
+    m_paper, m_repeat, _ = tour
+    paper, walk = m_paper["success"][:SEEDS], m_paper["baseline_success"][:SEEDS]
+    assert greater(m_repeat["success"], paper) < 0.01
     assert greater(m_repeat["success"], walk) < 0.01
+
+
+def test_exp3_commands_after_the_tour_reach_their_places(tour):
+    """Experiment 3's four commands after Exp 4's tour (`exp3_tour`: start at a place, goal
+    by word), 8 seeds x 4 commands: the repeat navigator drives its recorded moves backwards
+    and across links (measured 62/64 on the first 16 seeds of the sweep; the paper's
+    navigator 0/64, the random walk 0/64)."""
+    _, _, m = tour
+    assert greater(m["success"], m["baseline_success"]) < 0.01
+    assert m["success"].mean() >= 0.85

@@ -2,6 +2,7 @@
 killed and resumed, gives the rows of one device running the seeds one per call."""
 
 import csv
+import importlib.util
 import json
 import signal
 import subprocess
@@ -10,6 +11,19 @@ import time
 import pytest
 
 from conftest import SWEEP, TINY, TINY_SEEDS, sweep_env
+
+
+@pytest.fixture(scope="module")
+def sweep_script():
+    """scripts/sweep.py as a module, its process-wide JAX settings restored afterwards."""
+    import jax
+    saved = {k: getattr(jax.config, k) for k in ("jax_compilation_cache_dir", "jax_persistent_cache_min_compile_time_secs")}
+    spec = importlib.util.spec_from_file_location("sweep_script", SWEEP[1])
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    yield module
+    for k, v in saved.items():
+        jax.config.update(k, v)
 
 
 def _rows(out):
@@ -32,14 +46,14 @@ def _rows(out):
     (["--tasks", "spawn>kitchen"], "'kitchen' is not 'spawn', 'train:K' or a place"),
     (["--chunk", "0"], "--chunk must be at least 1"),
 ])
-def test_bad_arguments_fail_in_one_line_before_compiling(tmp_path, sweep_cache, args, message):
+def test_bad_arguments_fail_in_one_line_before_compiling(tmp_path, capsys, sweep_script, args, message):
+    """Run in this process (`main(argv)`): the subprocess path is the next test's."""
     t0 = time.time()
-    proc = subprocess.run(SWEEP + args + ["--out", str(tmp_path / "run")], capture_output=True, text=True,
-                          env=sweep_env(sweep_cache), timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1 and message in lines[0], proc.stderr
-    assert time.time() - t0 < 60  # no compilation happened
+    assert sweep_script.main(args + ["--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and message in lines[0], err
+    assert time.time() - t0 < 20  # no compilation happened
     assert not (tmp_path / "run" / "config.json").exists()
 
 
