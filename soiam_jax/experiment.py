@@ -444,13 +444,25 @@ def run_navigators(world: env.World, configs: tuple[Config, ...], key: Array) ->
     memories and the same task keys: navigators and their pieces compared on equal terms.
     The configs may differ only in `nav` and `eval`. One seed; returns each config's
     `evaluate` output with the shared `trace`."""
-    first = configs[0]
-    for c in configs[1:]:
-        if (c.world, c.explore, c.memory) != (first.world, first.explore, first.memory):
+    state, trace = explore_seed(world, configs[0], key)
+    return evaluate_navigators(world, configs[0], configs, key, state, trace)
+
+
+def explore_seed(world: env.World, config: Config, key: Array) -> tuple[learner.LearnerState, Trace]:
+    """The exploration `run_navigators` makes from a seed's `key`, from empty memories."""
+    return explore(world, config, jax.random.split(key)[0], init_state(config))
+
+
+def evaluate_navigators(world: env.World, explored: Config, configs: tuple[Config, ...], key: Array,
+                        state: learner.LearnerState, trace: Trace) -> tuple[dict, ...]:
+    """`run_navigators`' evaluations of `configs` on an exploration made with config
+    `explored` from the same `key` (`explore_seed`): compiled apart, one exploration
+    program serves several evaluation programs."""
+    for c in configs:
+        if (c.world, c.explore, c.memory) != (explored.world, explored.explore, explored.memory):
             raise ValueError("run_navigators compares navigation on one exploration: configs may differ "
                              "only in their nav and eval groups")
-    k_explore, k_eval = jax.random.split(key)
-    state, trace = explore(world, first, k_explore, init_state(first))
+    k_eval = jax.random.split(key)[1]
     return tuple(dict(evaluate(world, c, k_eval, state, trace), trace=trace) for c in configs)
 
 

@@ -76,28 +76,11 @@ def run_on_same_memories(configs, keys, label):
 
 
 def report(label, configs, ms):
+    """One line a config: true successes, the walk's, SPL."""
     for c, m in zip(configs, ms):
         walk = f", random walk {int(m['baseline_success'].sum())}" if c.eval.baseline else ""
         print(f"{label}, {c.nav.navigator}: success {int(m['success'].sum())}/{m['success'].size}{walk}, "
               f"SPL {float(m['spl'].mean()):.2f}")
-
-
-def explore_seeds(world, config):
-    """`jit(vmap)` of the exploration that `experiment.run_navigators` makes from each key:
-    keys [S] -> (state, trace). Compiled apart from the evaluations, so that one exploration
-    program serves several of them (`evaluate_seeds`)."""
-    return jax.jit(jax.vmap(lambda k: experiment.explore(world, config, jax.random.split(k)[0],
-                                                         experiment.init_state(config))))
-
-
-def evaluate_seeds(world, explored, configs):
-    """`jit(vmap)` of `experiment.run_navigators`' evaluations of `configs` on explorations
-    made with config `explored`: (keys, state, trace) -> one output per config."""
-    for c in configs:
-        if (c.world, c.explore, c.memory) != (explored.world, explored.explore, explored.memory):
-            raise ValueError("an evaluation of another exploration's config")
-    return jax.jit(jax.vmap(lambda k, s, t: tuple(
-        dict(experiment.evaluate(world, c, jax.random.split(k)[1], s, t), trace=t) for c in configs)))
 
 
 def concatenate(chunks):

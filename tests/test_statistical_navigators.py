@@ -1,18 +1,18 @@
 """Statistical tier: Experiment 4's tour and Experiment 3's commands after it. Outcomes over
 many seeds, each asserted with a one-sided Fisher exact test on true successes (ground
 truth, recomputed from the simulator's poses), against the random walk with an oracle stop
-run on the same tasks, and between navigators run on the same memories and task keys (the
-evaluations of `experiment.run_navigators`).
+run on the same tasks, and between navigators run on the same memories and task keys
+(`experiment.explore_seed` and `experiment.evaluate_navigators`, the halves of
+`experiment.run_navigators`, compiled apart).
 
 One exploration program (the tour, 8 seeds a call) serves every evaluation: 32 seeds for
 the paper's navigator, whose margin over the random walk is small, and the first 8 of them
 for the repeat navigator, whose margins are large."""
 
 import jax
-import numpy as np
 import pytest
 
-from ground_truth import check_outcomes_and_ground_truth, concatenate, evaluate_seeds, explore_seeds, greater, report
+from ground_truth import check_outcomes_and_ground_truth, concatenate, greater, report
 from soiam_jax import experiment, protocols
 
 pytestmark = pytest.mark.statistical
@@ -29,8 +29,9 @@ def tour():
     repeat = paper.replace({"nav.navigator": "repeat", "eval.baseline": False})
     commands = protocols.EXP3_TOUR.config("full")
     world = experiment.load_world(paper)
-    explore, papers, repeats = (explore_seeds(world, paper), evaluate_seeds(world, paper, (paper,)),
-                                evaluate_seeds(world, paper, (repeat, commands)))
+    explore = jax.jit(jax.vmap(lambda k: experiment.explore_seed(world, paper, k)))
+    papers, repeats = (jax.jit(jax.vmap(lambda k, s, t, cs=cs: experiment.evaluate_navigators(world, paper, cs, k, s, t)))
+                       for cs in ((paper,), (repeat, commands)))
     chunks, first = [], None
     for i, keys in enumerate(jax.random.split(jax.random.key(1), CHUNKS * SEEDS).reshape(CHUNKS, SEEDS)):
         state, trace = explore(keys)
@@ -46,15 +47,16 @@ def tour():
 
 
 def test_exp4_papers_navigator_beats_the_random_walk(tour):
-    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms: measured 36/128 against the random
-    walk's 10/128 (25/128 against 12/128 on the seeds of results/ABLATION.md)."""
+    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms: measured 32/128 against the random
+    walk's 10/128 (25/128 against 12/128 on the seeds of results/ABLATION.md, in one
+    program; this assertion depends on its pinned seeds)."""
     m_paper, _, _ = tour
     assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
 
 
 def test_exp4_repeat_navigator_beats_the_papers_and_the_random_walk(tour):
     """The repeat navigator on the same memories and tasks as the paper's, first 8 seeds x 4
-    rooms (measured 128/128 on all 32 seeds; the paper's navigator 36/128)."""
+    rooms (measured 32/32, and 128/128 on all 32 seeds in one program)."""
     m_paper, m_repeat, _ = tour
     paper, walk = m_paper["success"][:SEEDS], m_paper["baseline_success"][:SEEDS]
     assert greater(m_repeat["success"], paper) < 0.01
