@@ -1,10 +1,12 @@
 """Small versions of the paper's experiments, run as CI tests (few seeds, short exploration).
 
-They check what the pipeline must guarantee whatever the learning achieves: every task
-ends with a recorded outcome; success is the simulator's ground truth (recomputed here from
-the true poses); one compilation serves every seed; the same key gives the same result;
-Experiment 2's second phase continues from the first one's memories; Experiment 3's
-commands parse and its words name places of the map. Success against the random-walk
+They check what the pipeline must guarantee whatever the learning achieves: Experiment 2's
+second phase continues from the first one's memories; the wander walk is also the
+baseline's walk; Experiment 3's commands parse. The whole pipeline's checks (every task ends
+with a recorded outcome, success is the simulator's ground truth, one compilation serves
+every seed, Exp 3's words name places of the map, the recognition oracle) run on the
+statistical tier's Experiment 4 programs; the same key giving the same result is checked by
+test_learned_features and by test_sweep's killed and resumed sweep. Success against the random-walk
 baseline is asserted in the statistical tier, in the two protocols where it is clearly above
 it (guided training in the Experiment 1 room, the main job's tour, 12 seeds; Experiment 4
 with the paper-faithful options, 32 seeds); elsewhere it is measured in results/REPORT.md
@@ -15,17 +17,12 @@ and printed here, and the README says why it is low.
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
-from soiam_jax import experiment, features, metrics, navigate, navigators, sweep, symbols
-from soiam_jax.navigators import perception
+from soiam_jax import experiment, metrics, navigate, navigators, sweep, symbols
 from soiam_jax.navigators.paper import empty_plan
 from soiam_jax.world import env
 
-from ground_truth import check_outcomes_and_ground_truth
-
 TINY = {"explore.moves": 24, "explore.guide_leg_moves": 12, "nav.moves": 6, "eval.queries_per_place": 1}
-GUIDED_TINY = {**TINY, "explore.policy": "guide"}
 
 
 COMMANDS = ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four")
@@ -34,36 +31,6 @@ WORDS = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
 
 def _tasks(commands):
     return tuple("{}>{}".format(*symbols.parse_command(c, WORDS)) for c in commands)
-
-
-@pytest.fixture(scope="module")
-def guided():
-    """Experiment 4's setting (a guided tour of the four rooms) tasked with Experiment 3's
-    commands (start at a place, goal by word), navigated by the paper's navigator with
-    perfect recognition (the ablation, `nav.perception="oracle"`): the whole pipeline, with
-    an oracle in place of the camera at each move. (The navigators' runs with the camera are
-    checked the same way in the statistical tier.)"""
-    camera = experiment.Config().replace({**GUIDED_TINY, "world.scene": "exp3_symbols", "nav.goal_by": "word",
-                                          "eval.tasks": _tasks(COMMANDS), "explore.guide_targets": WORDS[:4]})
-    configs = (camera.replace({"nav.perception": "oracle"}),)
-    world = experiment.load_world(camera)
-    fn = jax.jit(jax.vmap(lambda k: experiment.run_navigators(world, configs, k)))
-    keys = jax.random.split(jax.random.key(0), 3)
-    return configs, world, fn, keys, fn(keys)
-
-
-def test_exp4_outcomes_ground_truth_determinism_and_one_compilation(guided):
-    configs, world, fn, keys, outs = guided
-    m = check_outcomes_and_ground_truth(world, configs[0], outs[0])
-    print("exp4 tiny: success", m["success"].mean(), "baseline", m["baseline_success"].mean(),
-          "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
-    again = fn(keys)  # same keys, same results
-    for k in range(len(configs)):
-        for name in ("outcome", "success", "place_nodes", "associations", "map_edges"):
-            np.testing.assert_array_equal(np.asarray(again[k]["metrics"][name]), np.asarray(outs[k]["metrics"][name]))
-    fn(jax.random.split(jax.random.key(1), 3))  # other seeds: no new compilation
-    assert fn._cache_size() == 1
-    assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
 
 
 def test_exp2_second_phase_continues_from_the_first():
@@ -91,15 +58,10 @@ def test_exp2_second_phase_continues_from_the_first():
     assert (valid2 >= valid1).all() and (valid2.sum(-1) > valid1.sum(-1)).all()
 
 
-def test_exp3_commands_parse_and_words_name_map_places(guided):
+def test_exp3_commands_parse_into_tasks():
+    """Experiment 3's commands, Japanese and English, parse into start>goal tasks over the
+    scene's words (their runs: the statistical tier, on Exp 4's tour)."""
     assert _tasks(COMMANDS) == ("ichi>ni", "san>yon", "one>two", "three>four")
-    configs, world, _, _, outs = guided
-    m = jax.tree.map(np.asarray, outs[0]["metrics"])
-    names = tuple(world.places)
-    goal = m["place_of_goal"]  # [S, P] the place each word names now
-    # Every word was bound to views of its block and names a place of the memory now.
-    assert (goal[:, [names.index(w) for w in WORDS]] >= 0).all()
-    print("exp3 tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))
 
 
 class _StandStill:
@@ -167,25 +129,3 @@ def test_toward_goal_on_the_symbols_arena():
     assert bool(metrics.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
     assert not bool(metrics.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
     assert not bool(metrics.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
-
-
-def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose(guided):
-    """`nav.perception="oracle"` (the recognition ablation of Exp 4): before every move the
-    navigator's test window is the centre window of the exploration image taken nearest to
-    its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed here in NumPy from the
-    episode's true poses and the trace; the ground-truth metrics hold as with the camera."""
-    configs, world, _, _, outs = guided
-    config, out = configs[0], outs[0]
-    m = check_outcomes_and_ground_truth(world, config, out)
-    shots = np.asarray(out["trace"].poses, np.float64)  # [S, N, 3]
-    windows = np.asarray(out["trace"].windows)  # [S, N, 576]
-    poses = np.asarray(out["episodes"].poses, np.float64)  # [S, T, M + 1, 3]
-    seen = np.asarray(jax.vmap(jax.vmap(jax.vmap(features.centre_window)))(out["episodes"].images))
-    seen = seen.reshape(seen.shape[:3] + (-1,))
-    for s, t, k in np.ndindex(poses.shape[:3]):
-        pose = poses[s, t, k]
-        cost = (np.linalg.norm(shots[s, :, :2] - pose[:2], axis=-1)
-                + perception.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[s, :, 2] - pose[2])))))
-        shown = np.flatnonzero((windows[s] == seen[s, t, k]).all(-1))  # the shots this view is a copy of
-        assert shown.size and cost[shown].min() <= cost.min() + 1e-5, (s, t, k)
-    print("oracle tiny: success", m["success"].mean(), "outcomes", np.bincount(m["outcome"].ravel(), minlength=5))

@@ -12,15 +12,18 @@ def test_random_walk_triples_and_guide():
     target = jnp.asarray(world.places["camera"][:2], jnp.float32)
 
     @jax.jit
-    def both(key):
+    def both(key):  # the two policies as one batch of two robots: one physics program
         state = env.reset(world, key)
-        _, walk = policies.explore(world, state, key, 8, policies.random_action)
-        guide = lambda k, pose: policies.guide_action(pose, target, jnp.array(True))
-        _, guided = policies.explore(world, state, key, 30, guide)
-        return walk, guided
 
-    walk, guided = both(jax.random.key(3))
-    walk = jax.tree.map(np.asarray, walk)
+        def run(guides):
+            policy = lambda k, pose: jnp.where(guides, policies.guide_action(pose, target, jnp.array(True)),
+                                               policies.random_action(k, pose))
+            return policies.explore(world, state, key, 30, policy)[1]
+        return jax.vmap(run)(jnp.array([False, True]))
+
+    runs = jax.tree.map(np.asarray, both(jax.random.key(3)))
+    walk = {k: v[0, :8] for k, v in runs.items()}
+    guided = {k: v[1] for k, v in runs.items()}
     assert walk["before"].shape == (8, 40, 40) and walk["action"].shape == (8, 2)
     assert (np.abs(walk["action"]) <= 1).all() and walk["action"].std() > 0.2
     np.testing.assert_array_equal(walk["before"][1:], walk["after"][:-1])  # moves chain up
@@ -123,7 +126,10 @@ def test_wander_drives_ahead_turns_away_when_blocked_and_covers_the_arena():
             s, blocked, u = carry
             pose, upose = env.pose(world, s), env.pose(world, u)
             action = policies.wander_action(k, blocked, 0.3)
-            s, u = env.step(world, s, action), env.step(world, u, policies.random_action(k, upose))
+            both = jax.tree.map(lambda a, b: jnp.stack([a, b]), s, u)  # one physics batch for the two robots
+            moved = jax.vmap(env.step, in_axes=(None, 0, 0))(world, both,
+                                                           jnp.stack([action, policies.random_action(k, upose)]))
+            s, u = (jax.tree.map(lambda a, i=i: a[i], moved) for i in range(2))
             after = env.pose(world, s)
             return (s, policies.bumped(pose, after, action), u), (pose, action, after, env.pose(world, u))
 
