@@ -408,12 +408,14 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         start_feature = encoder_lib.place_features(trace.encoder, features.centre_window(episode.images[0]))
         heading_error, position_error = metrics.start_recognition(start_feature, episode.poses[0], trace.centre,
                                                                   trace.poses)
+        closest, visited = metrics.coverage(trace.poses, target, radius)
         return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
                              replans=episode.replans, path_found=episode.first_plan.reachable,
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
                              path_length=driven, baseline_success=episode.baseline_success, toward_goal=toward,
                              baseline_toward_goal=config.eval.baseline & base_toward,
-                             start_heading_error=heading_error, start_position_error=position_error)
+                             start_heading_error=heading_error, start_position_error=position_error,
+                             goal_coverage=closest, goal_visited=visited)
 
     episodes, per_task = jax.vmap(task)(views.starts, goals, goal_masks, targets,
                                         jax.random.split(k_tasks, len(pairs)))

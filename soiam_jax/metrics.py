@@ -11,6 +11,10 @@
 - `spl`: success × ℓ / max(p, ℓ) (Anderson et al. 2018); ℓ the straight-line distance from
   the start to the goal (the arenas are open rooms: a lower bound of the geodesic), p the
   path driven, summed per move as chords.
+- `goal_coverage` / `goal_visited`: the exploration's closest approach to the task's goal
+  site (m, over the true poses of every exploration image) and whether it came within
+  `success_radius`: how much of what the tasks ask the exploration covered (a navigator that
+  replays the exploration can only reach where it went).
 - `recall_at_1`: views of each place whose localized place holds the nearest node of an
   exploration image taken at that place (`at_place`).
 - `map_precision` / `map_recall`: map edges against the one-move transitions exploration
@@ -102,6 +106,13 @@ def path_scores(poses: Array, target: Array, radius: float) -> tuple[Array, Arra
     shortest = jnp.linalg.norm(poses[0, :2] - target)
     spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)
     return success, spl, driven
+
+
+def coverage(shot_poses: Array, target: Array, radius: float) -> tuple[Array, Array]:
+    """(closest distance m, within `radius`) of the exploration's true poses `shot_poses`
+    [N, 3] to the goal site `target` [2]."""
+    closest = jnp.min(jnp.linalg.norm(shot_poses[:, :2] - target, axis=-1))
+    return closest, closest <= radius
 
 
 def start_recognition(start_feature: Array, start_pose: Array, centre: Array, poses: Array) -> tuple[Array, Array]:

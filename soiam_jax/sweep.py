@@ -27,10 +27,11 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from soiam_jax import checkpoint, experiment, memory, navigate, stats
+from soiam_jax.world import env
 
-RATES = ("success", "baseline_success", "path_found")  # pooled over seeds x tasks: Wilson
+RATES = ("success", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
 MEANS = ("spl", "recall_at_1", "place_clusters", "place_nodes", "action_clusters", "associations",
-         "map_edges", "map_precision", "map_recall", "moves", "replans")
+         "map_edges", "map_precision", "map_recall", "moves", "replans", "goal_coverage")
 
 
 def versions() -> dict:
@@ -67,10 +68,12 @@ def seed_rows(metrics: dict, seeds: np.ndarray, seconds_per_seed: float) -> list
                "successes": int(m["success"][i].sum()),
                "baseline_successes": int(m["baseline_success"][i].sum()),
                "paths_found": int(m["path_found"][i].sum()),
+               "goals_visited": int(m["goal_visited"][i].sum()),
                "success_rate": float(m["success"][i].mean()),
                "baseline_success_rate": float(m["baseline_success"][i].mean()),
                "spl": float(m["spl"][i].mean()),
-               "moves": float(m["moves"][i].mean()), "replans": float(m["replans"][i].mean())}
+               "moves": float(m["moves"][i].mean()), "replans": float(m["replans"][i].mean()),
+               "goal_coverage": float(m["goal_coverage"][i].mean())}
         for code, name in enumerate(navigate.OUTCOMES):
             if code:
                 row[name] = int((outcome == code).sum())
@@ -83,16 +86,52 @@ def seed_rows(metrics: dict, seeds: np.ndarray, seconds_per_seed: float) -> list
     return rows
 
 
+PER_TASK = ("success", "baseline_success", "goal_visited", "spl")  # [seeds, tasks] kept per chunk
+
+
+def task_values(metrics: dict) -> dict:
+    """One chunk's `PER_TASK` metrics as lists [seeds][tasks] (JSON)."""
+    return {name: np.asarray(metrics[name]).astype(float).tolist() for name in PER_TASK}
+
+
+def summarize_tasks(tasks: list[str], values: dict) -> list[dict]:
+    """Per task: Wilson intervals of its rates and the mean interval of its SPL over seeds
+    (`values`: `PER_TASK` name -> [seeds, tasks])."""
+    out = []
+    for t, task in enumerate(tasks):
+        col = {name: np.asarray(values[name])[:, t] for name in PER_TASK}
+        entry = {"task": task, "seeds": int(col["success"].size)}
+        for name in ("success", "baseline_success", "goal_visited"):
+            v = stats.wilson(int(col[name].sum()), col[name].size)
+            entry[name] = {"value": v[0], "low": v[1], "high": v[2], "count": int(col[name].sum())}
+        v = stats.mean_interval(col["spl"].tolist())
+        entry["spl"] = {"value": v[0], "low": v[1], "high": v[2]}
+        out.append(entry)
+    return out
+
+
+def format_tasks(per_task: list[dict]) -> str:
+    """The per-task table the sweep prints under its summary."""
+    lines = [f"{'task':<28} {'success':>16} {'random walk':>16} {'goal visited':>16} {'SPL':>6}"]
+    for e in per_task:
+        cell = lambda m: f"{m['count']}/{e['seeds']} {100 * m['value']:5.1f}%"
+        lines.append(f"{e['task']:<28} {cell(e['success']):>16} {cell(e['baseline_success']):>16} "
+                     f"{cell(e['goal_visited']):>16} {e['spl']['value']:6.2f}")
+    return "\n".join(lines)
+
+
 def summarize(rows: list[dict]) -> dict:
     """metric -> (value, low, high): Wilson intervals for rates pooled over seeds x tasks,
     mean ± 1.96 s.e. over seeds for the rest."""
     out = {}
     trials = sum(r["tasks"] for r in rows)
     for name, key in (("success", "successes"), ("baseline_success", "baseline_successes"),
-                      ("path_found", "paths_found")):
-        out[name] = stats.wilson(sum(r[key] for r in rows), trials)
+                      ("path_found", "paths_found"), ("goal_visited", "goals_visited")):
+        if all(key in r for r in rows):  # chunks written before a metric existed lack it
+            out[name] = stats.wilson(sum(r[key] for r in rows), trials)
     for name in MEANS:
-        out[name] = stats.mean_interval([r[name] for r in rows])
+        if all(name in r for r in rows):
+            out[name] = stats.mean_interval([r[name] for r in rows])
     return out
 
 
@@ -203,6 +242,7 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
         host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map", "encoder")})
         rows = seed_rows(host["metrics"], ids, seconds / real)
         _atomic_json(out / "chunks" / f"{index:05d}.json", {"chunk": index, "seeds": ids.tolist(), "rows": rows,
+                                                             "per_task": task_values(host["metrics"]),
                                                              "seconds": seconds})
         save_chunk(out, index, host, ids, base_seed)
         if example is None:
@@ -221,19 +261,30 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
 def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None = None) -> dict:
     """Gather every chunk's rows (ordered by seed) into results.json / results.csv / plots."""
     meta = checkpoint.read_meta(out)
-    rows = []
+    rows, by_seed = [], {}
     for path in sorted((out / "chunks").glob("*.json")):
-        rows.extend(json.loads(path.read_text())["rows"])
+        chunk = json.loads(path.read_text())
+        rows.extend(chunk["rows"])
+        if "per_task" in chunk:  # chunks written before per-task values existed lack them
+            for i, seed in enumerate(chunk["seeds"]):
+                by_seed[seed] = {name: chunk["per_task"][name][i] for name in PER_TASK}
     rows.sort(key=lambda r: r["seed"])
     seeds = [r["seed"] for r in rows]
     if seeds != list(range(meta["seeds"])):
         raise RuntimeError(f"{out}: expected seeds 0..{meta['seeds'] - 1}, found {len(seeds)} rows")
     summary = summarize(rows)
-    results = {"config": dataclasses.asdict(config), "tasks": [f"{a[0]}:{a[1]}>{b[0]}:{b[1]}" for a, b in tasks],
+    names = [f"{a[0]}:{a[1]}>{b[0]}:{b[1]}" for a, b in tasks]
+    per_task = None
+    if sorted(by_seed) == seeds:
+        words = env.place_names(config.world.scene)
+        label = lambda end: words[end[1]] if end[0] == "place" else "spawn" if end[0] == "spawn" else f"{end[0]}:{end[1]}"
+        per_task = summarize_tasks([f"{label(a)}>{label(b)}" for a, b in tasks],
+                                   {name: [by_seed[s][name] for s in seeds] for name in PER_TASK})
+    results = {"config": dataclasses.asdict(config), "tasks": names,
                "seeds": meta["seeds"], "chunk": meta["chunk"], "base_seed": meta["base_seed"],
                "versions": versions(), "device": device_info(), "timing": timing,
                "summary": {k: {"value": v[0], "low": v[1], "high": v[2]} for k, v in summary.items()},
-               "per_seed": rows}
+               "per_task": per_task, "per_seed": rows}
     _atomic_json(out / "results.json", results)
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -241,6 +292,8 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
         writer.writerows(rows)
     results["plots"] = plots(out, rows, example)
     results["table"] = format_summary(summary, len(rows), rows[0]["tasks"])
+    if per_task is not None:
+        results["table"] += "\n\n" + format_tasks(per_task)
     return results
 
 

@@ -11,7 +11,7 @@ from soiam_jax import experiment, features, navigate
 def check_outcomes_and_ground_truth(world, config, out):
     """Every outcome recorded, and every metric of `out` (a batched run's outputs) recomputed
     from the simulator's true poses: success, the baseline's, toward_goal, start recognition,
-    path length, SPL. Returns the metrics as NumPy."""
+    path length, SPL, the exploration's coverage of the goal. Returns the metrics as NumPy."""
     m = jax.tree.map(np.asarray, out["metrics"])
     assert set(np.unique(m["outcome"])) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST,
                                             navigate.OUT_OF_MOVES}
@@ -24,6 +24,10 @@ def check_outcomes_and_ground_truth(world, config, out):
         goal = np.asarray(world.places[words[index]][:2])
         final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
         np.testing.assert_array_equal(m["success"][:, t], final <= config.eval.success_radius)
+        # The exploration's closest approach to the goal site, over every exploration image's true pose.
+        closest = np.linalg.norm(np.asarray(out["trace"].poses)[..., :2] - goal, axis=-1).min(-1)
+        np.testing.assert_allclose(m["goal_coverage"][:, t], closest, rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(m["goal_visited"][:, t], m["goal_coverage"][:, t] <= config.eval.success_radius)
         if config.eval.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
             walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
             np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.eval.success_radius)

@@ -93,6 +93,14 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
     assert results["device"]["devices"] == 2
     assert [r["seed"] for r in results["per_seed"]] == list(range(TINY_SEEDS))  # none lost, none twice
     assert _rows(killed) == _rows(tiny_sweep)
+    # Per task: the same as one device's, and the per-seed rows' counts split by task.
+    per_task = results["per_task"]
+    assert per_task == json.loads((tiny_sweep / "results.json").read_text())["per_task"]
+    assert [e["task"] for e in per_task] == ["spawn>camera", "spawn>coffee", "spawn>chelsea", "spawn>rocket"]
+    assert len(results["tasks"]) == len(per_task) and all(e["seeds"] == TINY_SEEDS for e in per_task)
+    for name, row_key in (("success", "successes"), ("baseline_success", "baseline_successes"),
+                          ("goal_visited", "goals_visited")):
+        assert sum(e[name]["count"] for e in per_task) == sum(r[row_key] for r in results["per_seed"]), name
 
     from soiam_jax import checkpoint
     assert checkpoint.completed_chunks(killed) == [0, 1]
