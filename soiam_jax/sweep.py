@@ -258,6 +258,12 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
     return finish(out, config, tasks, timing, example)
 
 
+def _end_label(end: tuple, words: tuple) -> str:
+    """A task's start or goal as the user wrote it: a place's word, "spawn", or "train:K"."""
+    kind, index = end
+    return words[index] if kind == "place" else "spawn" if kind == "spawn" else f"{kind}:{index}"
+
+
 def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None = None) -> dict:
     """Gather every chunk's rows (ordered by seed) into results.json / results.csv / plots."""
     meta = checkpoint.read_meta(out)
@@ -277,8 +283,7 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
     per_task = None
     if sorted(by_seed) == seeds:
         words = env.place_names(config.world.scene)
-        label = lambda end: words[end[1]] if end[0] == "place" else "spawn" if end[0] == "spawn" else f"{end[0]}:{end[1]}"
-        per_task = summarize_tasks([f"{label(a)}>{label(b)}" for a, b in tasks],
+        per_task = summarize_tasks([f"{_end_label(a, words)}>{_end_label(b, words)}" for a, b in tasks],
                                    {name: [by_seed[s][name] for s in seeds] for name in PER_TASK})
     results = {"config": dataclasses.asdict(config), "tasks": names,
                "seeds": meta["seeds"], "chunk": meta["chunk"], "base_seed": meta["base_seed"],

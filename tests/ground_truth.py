@@ -27,7 +27,7 @@ def check_outcomes_and_ground_truth(world, config, out):
         # The exploration's closest approach to the goal site, over every exploration image's true pose.
         closest = np.linalg.norm(np.asarray(out["trace"].poses)[..., :2] - goal, axis=-1).min(-1)
         np.testing.assert_allclose(m["goal_coverage"][:, t], closest, rtol=1e-5, atol=1e-6)
-        np.testing.assert_array_equal(m["goal_visited"][:, t], m["goal_coverage"][:, t] <= config.eval.success_radius)
+        np.testing.assert_array_equal(m["goal_visited"][:, t], closest <= config.eval.success_radius)
         if config.eval.baseline:  # the baseline's success is its recorded true path's too (it stops at the goal)
             walked = np.linalg.norm(np.asarray(out["episodes"].baseline_poses)[:, t, -1, :2] - goal, axis=-1)
             np.testing.assert_array_equal(m["baseline_success"][:, t], walked <= config.eval.success_radius)
