@@ -89,6 +89,7 @@ class ExploreConfig:
     guide_turn_around: bool = False  # each leg first turns the robot once around at the centre (Sec. 5.6)
     guide_spin: float = 1.0  # the guide's turning speed, a fraction of full wheel speed
     guide_face_place: bool = False  # on arriving, the guide turns the robot to the place's own heading
+    guide_dock: bool = False  # every leg starts at the spawn site facing its heading (a dock), then turns a random part of a spin move
 
     def __post_init__(self):
         _tuple_of_words(self, "guide_targets")
@@ -164,11 +165,13 @@ class NavConfig:
     distinctive: bool = False  # relocalize only on views with no twin at another heading of their spot
     sure_arrival: bool = False  # arrive only when no view outside the goal explains the image as well
     sequence: bool = False  # re-localize on views one edge from the last candidates while one of them matches
+    heading_gate: float = 0.0  # rad; > 0 (with a docked exploration): re-localize only on views facing the dead-reckoned heading
+    confirm_start: bool = False  # a robot that believes it starts at its goal backs off one recorded move and returns
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
                           positive=("sigma", "candidate_ratio", "track_ratio", "recognise", "goal_accept"),
-                          non_negative=("failure_penalty", "repeat_penalty", "view_blur"))
+                          non_negative=("failure_penalty", "repeat_penalty", "view_blur", "heading_gate"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

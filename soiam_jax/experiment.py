@@ -117,7 +117,10 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         target = targets[index % targets.shape[0]]
         heading = headings[index % targets.shape[0]]
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
-        s = env.reset(world, k_reset)
+        s = env.reset(world, k_reset, random_yaw=not config.explore.guide_dock)
+        # From a dock the legs' turns around would coincide: the first spin move is a random part
+        # of one, so their views interleave (the turn is recorded, so odometry still knows it).
+        first_spin = jax.random.uniform(jax.random.fold_in(k_reset, 1), (), minval=0.1, maxval=1.0) if config.explore.guide_dock else 1.0
 
         def move(carry, k):
             s, turned, blocked = carry
@@ -134,12 +137,18 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
                     arrived = jnp.linalg.norm(target - pose[:2]) < config.explore.guide_arrive
                     action = jnp.where(arrived, policies.face_action(pose, heading), action)
                 circling = config.explore.guide_turn_around & (turned < 2 * jnp.pi)
-                action = jnp.where(circling, policies.spin_action(clockwise, config.explore.guide_spin), action)
+                speed = config.explore.guide_spin * jnp.where(turned == 0, first_spin, 1.0)
+                if config.explore.guide_dock:  # the last spin move lands on the dock's heading
+                    speed = jnp.clip((2 * jnp.pi - turned) / policies.TURN_PER_MOVE, 0.02, speed)
+                action = jnp.where(circling, policies.spin_action(clockwise, speed), action)
             s = env.step(world, s, action)
             after = env.pose(world, s)
             if wanders:
                 blocked = policies.bumped(pose, after, action, world.action_seconds)
-            carry = (s, turned + policies.turned(pose, after, clockwise), blocked)
+            # Only the turn around counts: steering on the way no longer reopens it.
+            circled = config.explore.policy == "guide" and config.explore.guide_turn_around
+            carry = (s, turned + jnp.where(circled & (turned < 2 * jnp.pi), policies.turned(pose, after, clockwise), 0.0),
+                     blocked)
             return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
@@ -387,7 +396,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
                                  max_shift=config.nav.max_shift, blur=config.nav.view_blur,
                                  reverse=config.nav.reverse, remove_mean=config.nav.remove_mean,
-                                 link_turns=config.nav.link_turns, spots=config.nav.spots)
+                                 link_turns=config.nav.link_turns, spots=config.nav.spots,
+                                 docked=config.explore.policy == "guide" and config.explore.guide_dock)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)

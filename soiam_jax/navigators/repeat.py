@@ -55,7 +55,8 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
-@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence"))
+@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
+                          "heading_gate", "confirm_start"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -75,17 +76,21 @@ class RepeatNavigator:
     distinctive: bool = False  # not tracking a view: only views without a twin at another heading of their spot
     sure_arrival: bool = False  # not tracking a view: arrive only when no candidate outside the goal remains
     sequence: bool = False  # re-localizing: keep to views one edge from the last candidates while one matches
+    heading_gate: float = 0.0  # rad; > 0: re-localize only on views that face within this of the dead-reckoned heading
+    confirm_start: bool = False  # believed at the goal before moving: back off one recorded move first
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
-        search turns in a row, last candidates)."""
+        search turns in a row, last candidates, heading in the views' frame (NaN: not yet known),
+        whether it has driven a recorded move yet)."""
         del key
         n = self.goal.shape[0]
         return (jnp.int32(RUNNING), jnp.int32(0), jnp.int32(0), jnp.int32(-1), jnp.int32(-1),
-                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0), jnp.ones(n, bool))
+                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0), jnp.ones(n, bool),
+                jnp.float32(jnp.nan), jnp.bool_(False))
 
     def decide(self, carry, image: Array):
-        outcome, moves, replans, expected, acted_at, failed, first, searched, last = carry
+        outcome, moves, replans, expected, acted_at, failed, first, searched, last, heading, drove = carry
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
@@ -112,6 +117,13 @@ class RepeatNavigator:
             reach = last | jnp.any((edge | edge.T) & last[:, None], axis=0)
             kept = free & reach & (near | (dmin <= self.track_ratio * vm.scale))
             near = jnp.where(jnp.any(kept), kept, near)
+        if self.heading_gate > 0:  # dead reckoning: a view facing elsewhere than the robot is a look-alike
+            facing = vm.heading + views.heading_offset(smin)
+            agrees = jnp.abs(jnp.angle(jnp.exp(1j * (facing - heading)))) <= self.heading_gate
+            agrees = jnp.where(jnp.isnan(heading), free, agrees)  # the heading tells twins apart: `distinctive` is not needed
+            best_agreeing = jnp.min(jnp.where(agrees, dmin, jnp.inf))
+            gated = agrees & (dmin <= self.candidate_ratio * best_agreeing)
+            near = jnp.where(best_agreeing <= vm.scale, gated, near)  # else the reckoning has gone wrong
         candidates = jnp.where(tracking, jnp.arange(n) == expected, near)
         if self.sure_arrival:  # a look-alike of the goal could explain the image: plan from the others first
             elsewhere = candidates & ~self.goal
@@ -127,6 +139,11 @@ class RepeatNavigator:
             homing = (~plan.reachable & known & jnp.any(self.goal) & home.reachable
                       & (first_move_of(vm, home) < home.num_nodes - 1))
             plan = jax.tree.map(lambda a, b: jnp.where(homing, a, b), home, plan)
+        if self.confirm_start:  # believed at the goal before any move: back off one recorded move and return
+            at_start_goal = running & ~drove & plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1)
+            leave = graph.plan_multi(trusted, jnp.arange(n) == plan.nodes[0], ~goal_zone(vm, self.goal))
+            plan = jax.tree.map(lambda a, b: jnp.where(at_start_goal & leave.reachable, a, b), leave, plan)
+            homing = homing | (at_start_goal & leave.reachable)  # not an arrival
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
         here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]
@@ -149,12 +166,27 @@ class RepeatNavigator:
         acted_at = jnp.where(go, here, acted_at)
         step = go.astype(jnp.int32)
         last = jnp.where(go, candidates, last)
-        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last)
+        if self.heading_gate > 0:  # the heading the view seen gives, then the turn of the move made
+            # Only a view met where a move was expected to lead sets it: a first view may be a look-alike.
+            seen_heading = jnp.where(tracking & (moves > 0), vm.heading[here] + offset, heading)
+            heading = jnp.where(go, seen_heading + viewmap.action_turn(action), heading)
+        drove = drove | (go & plan.reachable & ~correct)
+        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last, heading, drove)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry) -> dict:
-        outcome, moves, replans, _, _, _, first, _, _ = carry
+        outcome, moves, replans, _, _, _, first, _, _, _, _ = carry
         return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
+
+
+def goal_zone(view_map: ViewMap, goal: Array, hops: int = 4) -> Array:
+    """[N] bool: the goal views and the views joined to them by links that cost no move
+    (standing still, the same view of a spot), up to `hops` links away."""
+    free = view_map.the_map.cost < 0.01
+    zone = goal
+    for _ in range(hops):
+        zone = zone | jnp.any(free & zone[None, :], axis=1)
+    return zone
 
 
 def first_move_of(view_map: ViewMap, plan) -> Array:

@@ -39,6 +39,7 @@ class ViewMap:
     remove_mean: bool = False  # views compared with their mean gray level removed (`views.shifted_distances`)
     home: Array | None = None  # [N] bool views where a leg began: its first, and those turned to on the spot from it
     ambiguous: Array | None = None  # [N] bool views that match another view of their spot at another heading
+    heading: Array | None = None  # [N] each view's heading from its leg's first view, by the recorded turns (odometry)
 
 
 def smooth(strips: Array, blur: float) -> Array:
@@ -61,7 +62,7 @@ def aligned_distances(strips: Array, max_shift: int = 8, remove_mean: bool = Fal
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
           link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0, reverse: bool = False,
           reverse_cost: float = 1.5, remove_mean: bool = False, link_turns: bool = False,
-          spots: bool = False) -> ViewMap:
+          spots: bool = False, docked: bool = False) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
     no move reaches start a leg; a move whose action is zero (the robot stood still) is a
@@ -76,7 +77,10 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     `blur` smooths every strip first (`smooth`); `remove_mean` compares views with their
     mean gray level removed. With `spots`, the views a leg took while turning on the spot are
     one place seen at the headings its recorded turns give (a panorama): any two of them
-    within `SPIN_MAX` are joined by one turn of their heading difference (`spot_headings`)."""
+    within `SPIN_MAX` are joined by one turn of their heading difference (`spot_headings`).
+    With `docked`, every leg began at one pose (the dock): the views of all legs' first turns
+    on the spot are one spot, their headings relative to the dock's, so legs and phases join
+    there by odometry even where their images look alike at another heading."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
@@ -100,6 +104,8 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     scale = jnp.nanmedian(jnp.where(apart, dist, jnp.nan))
     spot, heading = spot_headings(move_from, actions, reached)
     home = spot == leg_start
+    if docked:  # the legs' first spots are one: the dock, every heading measured from the dock's
+        spot = jnp.where(home, 0, spot)
     same_spot = (spot[:, None] == spot[None, :]) & ~jnp.eye(n, dtype=bool)
     turn = jnp.angle(jnp.exp(1j * (heading[None, :] - heading[:, None])))  # [i, j]: view j's heading minus i's
     misfit = jnp.abs(jnp.angle(jnp.exp(1j * (turn - views.heading_offset(shift)))))
@@ -119,7 +125,9 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
         # Views of one spot that match where their recorded turns say are one view: the heading
         # correction turns the rest (the images measure a small turn better than odometry does).
         alike = (dist < link_factor * scale) & (misfit <= TWIN_RAD)
-        tiny = spin & ((jnp.abs(turn) < 0.1) | alike | alike.T)
+        # Between legs (at a dock) every join is a real turn: free links there would chain
+        # views of many headings into one and leave the robot facing another way.
+        tiny = spin & (leg[:, None] == leg[None, :]) & ((jnp.abs(turn) < 0.1) | alike | alike.T)
         u = turn / TURN_RAD_PER_UNIT
         action = jnp.where((spin & ~tiny)[..., None], jnp.stack([-u, u], axis=-1), action)
         cost = jnp.where(tiny, STILL_COST, jnp.where(spin, 1.0, cost))
@@ -129,7 +137,7 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
                         support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
     return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean, home=home,
-                   ambiguous=ambiguous)
+                   ambiguous=ambiguous, heading=leg_headings(move_from, actions, reached))
 
 
 def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Array, Array]:
@@ -145,6 +153,22 @@ def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Arr
     spot = jax.lax.cummax(jnp.where(~reached | drove, idx, 0))
     total = jnp.cumsum(turned)
     return spot.astype(jnp.int32), total - total[spot]
+
+
+def action_turn(action: Array) -> Array:
+    """The yaw (rad, counter-clockwise) a wheel command (L, R) [..., 2] held 0.5 s turns: a
+    differential drive turns with its wheels' speed difference (`TURN_RAD_PER_UNIT`)."""
+    return TURN_RAD_PER_UNIT * (action[..., 1] - action[..., 0]) / 2
+
+
+def leg_headings(move_from: Array, actions: Array, reached: Array) -> Array:
+    """[N] every view's heading relative to its leg's first view: the sum of the turns its
+    leg's recorded moves made before it (odometry; about 3 % off over a whole turn). Legs that
+    begin at one dock share one frame."""
+    n = reached.shape[0]
+    total = jnp.cumsum(jnp.zeros(n).at[move_from + 1].set(action_turn(actions)))
+    leg_start = jax.lax.cummax(jnp.where(~reached, jnp.arange(n), 0))
+    return total - total[leg_start]
 
 
 def _turns_agree(close: Array, shift: Array, move_from: Array, actions: Array, reached: Array, nxt: Array) -> Array:

@@ -11,6 +11,7 @@ import jax.numpy as jnp
 from soiam_jax.world import env
 
 Array = jax.Array
+TURN_PER_MOVE = 2.4  # rad a full-speed spin turns in one move (4.8 rad/s x 0.5 s)
 
 
 def random_action(key: Array, pose: Array) -> Array:
@@ -48,7 +49,7 @@ def spin_action(clockwise: Array, speed: float) -> Array:
 
 
 def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0.08,
-                 facing: float = 0.15, turn_per_move: float = 2.4, max_spin: float = 1.0) -> Array:
+                 facing: float = 0.15, turn_per_move: float = TURN_PER_MOVE, max_spin: float = 1.0) -> Array:
     """Experiment 4's guide: turn on the spot (clockwise for odd boxes, anticlockwise for
     even ones) until facing `target` (x, y), then drive to it, steering; stop within
     `arrive` metres. Uses the true pose: the guide is a person watching the robot.
@@ -70,7 +71,7 @@ def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0
     return jnp.where(jnp.linalg.norm(delta) < arrive, jnp.zeros(2), action)
 
 
-def face_action(pose: Array, yaw: Array, turn_per_move: float = 2.4, within: float = 0.03) -> Array:
+def face_action(pose: Array, yaw: Array, turn_per_move: float = TURN_PER_MOVE, within: float = 0.03) -> Array:
     """On the spot, the shorter way, toward heading `yaw`; zero once within `within` rad.
     The last turns slow down (0.3 of full speed at most) so that they land on it."""
     error = jnp.angle(jnp.exp(1j * (yaw - pose[2])))
