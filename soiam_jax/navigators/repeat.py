@@ -46,6 +46,8 @@ from soiam_jax.navigators.viewmap import ViewMap
 Array = jax.Array
 RAD_PER_PX = views.RAD_PER_PX
 TURN_RAD_PER_UNIT = viewmap.TURN_RAD_PER_UNIT
+CONFIRM_MOVES = 2  # a start believed at the goal is confirmed this many recorded moves back (12 cm)
+CONFIRM_RATIO = 1.4  # ... where its view must lie within this × the map's scale of some view (docs/findings.md)
 
 
 def turn_action(angle: Array, seconds: float = 0.5) -> Array:
@@ -77,20 +79,20 @@ class RepeatNavigator:
     sure_arrival: bool = False  # not tracking a view: arrive only when no candidate outside the goal remains
     sequence: bool = False  # re-localizing: keep to views one edge from the last candidates while one matches
     heading_gate: float = 0.0  # rad; > 0: re-localize only on views that face within this of the dead-reckoned heading
-    confirm_start: bool = False  # believed at the goal before moving: back off one recorded move first
+    confirm_start: bool = False  # believed at the goal before moving: back off `CONFIRM_MOVES` first
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
         search turns in a row, last candidates, heading in the views' frame (NaN: not yet known),
-        whether it has driven a recorded move yet)."""
+        recorded moves still to back off before the start is confirmed (-1: not started))."""
         del key
         n = self.goal.shape[0]
         return (jnp.int32(RUNNING), jnp.int32(0), jnp.int32(0), jnp.int32(-1), jnp.int32(-1),
                 jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0), jnp.ones(n, bool),
-                jnp.float32(jnp.nan), jnp.bool_(False))
+                jnp.float32(jnp.nan), jnp.int32(-1))
 
     def decide(self, carry, image: Array):
-        outcome, moves, replans, expected, acted_at, failed, first, searched, last, heading, drove = carry
+        outcome, moves, replans, expected, acted_at, failed, first, searched, last, heading, backoff = carry
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
@@ -139,11 +141,19 @@ class RepeatNavigator:
             homing = (~plan.reachable & known & jnp.any(self.goal) & home.reachable
                       & (first_move_of(vm, home) < home.num_nodes - 1))
             plan = jax.tree.map(lambda a, b: jnp.where(homing, a, b), home, plan)
-        if self.confirm_start:  # believed at the goal before any move: back off one recorded move and return
-            at_start_goal = running & ~drove & plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1)
-            leave = graph.plan_multi(trusted, jnp.arange(n) == plan.nodes[0], ~goal_zone(vm, self.goal))
-            plan = jax.tree.map(lambda a, b: jnp.where(at_start_goal & leave.reachable, a, b), leave, plan)
-            homing = homing | (at_start_goal & leave.reachable)  # not an arrival
+        off_map = jnp.bool_(False)
+        if self.confirm_start:  # believed at the goal before any move: back off two recorded moves and return
+            at_goal_now = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1)
+            backoff = jnp.where(running & (moves == 0), jnp.where(at_goal_now, CONFIRM_MOVES, -2), backoff)
+            zone = goal_zone(vm, self.goal)
+            zone = zone | jnp.any(jnp.isfinite(vm.the_map.cost) & zone[None, :], axis=1)  # one move out
+            leave = graph.plan_multi(trusted, candidates & zone, ~zone)
+            backing = running & (backoff > 0) & leave.reachable & (leave.num_nodes > 1)
+            plan = jax.tree.map(lambda a, b: jnp.where(backing, a, b), leave, plan)
+            homing = homing | backing  # not an arrival
+            # Backed off: a start that was a look-alike of the goal now matches no view well.
+            off_map = running & (backoff == 0) & (best > CONFIRM_RATIO * vm.scale)
+            backoff = jnp.where(backoff == 0, -2, backoff)  # confirmed (or not) once
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
         here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]
@@ -155,7 +165,8 @@ class RepeatNavigator:
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
-        outcome = jnp.where(running & at_goal, REACHED, outcome)
+        outcome = jnp.where(running & off_map, LOST, outcome)
+        outcome = jnp.where(running & at_goal & ~off_map, REACHED, outcome)
         searched = jnp.where(plan.reachable, 0, searched + 1)
         hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
         outcome = jnp.where((outcome == RUNNING) & hopeless, jnp.where(known, NO_PATH, LOST), outcome)
@@ -170,8 +181,8 @@ class RepeatNavigator:
             # Only a view met where a move was expected to lead sets it: a first view may be a look-alike.
             seen_heading = jnp.where(tracking & (moves > 0), vm.heading[here] + offset, heading)
             heading = jnp.where(go, seen_heading + viewmap.action_turn(action), heading)
-        drove = drove | (go & plan.reachable & ~correct)
-        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last, heading, drove)
+        backoff = jnp.where(go & (backoff > 0) & ~correct, jnp.where(backing, backoff - 1, 0), backoff)
+        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last, heading, backoff)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry) -> dict:
