@@ -156,3 +156,30 @@ def test_experiment_rollout_uses_the_configured_walk():
     seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
     poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
     _wander_rule_holds(poses[:-1], actions, poses[1:], config.explore.wander_steer)
+
+
+def test_a_docked_guide_starts_every_leg_at_the_spawn_and_odometry_follows_the_simulators_yaw():
+    """With `guide_dock` every leg starts at the spawn site facing its heading; its first
+    spin move is a random part of one (the legs' rings interleave) and its turn around ends
+    back on the dock's heading. The recorded turns (`viewmap.leg_headings`) then give every
+    view's yaw from the dock within 0.3 rad (the simulator's)."""
+    from soiam_jax import experiment
+    from soiam_jax.navigators import viewmap
+    config = experiment.Config().replace({"world.scene": "exp2_phase2", "explore.policy": "guide",
+                                          "explore.guide_targets": ("two", "one"), "explore.moves": 64,
+                                          "explore.guide_leg_moves": 32, "explore.guide_turn_around": True,
+                                          "explore.guide_spin": 0.2, "explore.guide_dock": True})
+    world = experiment.load_world(config)
+    seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(5))
+    poses, actions = np.asarray(seen.poses), np.asarray(seen.actions)
+    spawn = np.asarray(world.spawns[0], np.float32)
+    np.testing.assert_allclose(poses[:, 0], np.stack([spawn, spawn]), atol=1e-5)  # the dock, both legs
+    assert np.all(np.abs(actions[:, 0, 0]) < 0.2) and actions[0, 0, 0] != actions[1, 0, 0]  # a random part of a spin
+    yaw = np.unwrap(poses[..., 2], axis=1) - spawn[2]
+    leaves = int(np.argmax(np.linalg.norm(poses[0, :, :2] - spawn[:2], axis=-1) > 0.01))  # leg 1 drives east at once
+    assert abs(abs(yaw[0, leaves - 1]) - 2 * np.pi) < 0.15, yaw[0, leaves - 1]  # once around, back on the dock's heading
+    reached = jnp.ones(66, bool).at[jnp.asarray([0, 33])].set(False)
+    move_from = jnp.asarray(np.concatenate([np.arange(32), 33 + np.arange(32)]))
+    heading = np.asarray(viewmap.leg_headings(move_from, jnp.asarray(actions.reshape(-1, 2)), reached))
+    error = np.angle(np.exp(1j * (heading - yaw.reshape(-1))))
+    assert np.abs(error).max() < 0.3, np.abs(error).max()

@@ -229,6 +229,79 @@ def test_sequence_keeps_to_the_look_alike_one_move_from_where_the_robot_was():
     for sequence, last_at, want in ((False, 0, {1, 6}), (True, 0, {1, 6} & {0, 1}), (True, 8, {1, 6})):
         nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, sequence=sequence)
         carry = nav.init(jax.random.key(0))
-        carry = carry[:-1] + (jnp.arange(9) == last_at,)
+        carry = carry[:8] + (jnp.arange(9) == last_at,) + carry[9:]  # the last candidates
         carry, _ = nav.decide(carry, jnp.asarray(strips[1]))
-        assert set(np.flatnonzero(np.asarray(carry[-1]))) == want, (sequence, last_at)
+        assert set(np.flatnonzero(np.asarray(carry[8]))) == want, (sequence, last_at)
+
+
+def test_leg_headings_sum_each_legs_recorded_turns_against_a_numpy_reference():
+    """Every view's heading from its leg's first view: the turns of the moves before it in
+    its leg (on the spot or while driving), leg 2 starting again at zero."""
+    move_from, actions = _spot_exploration()
+    reached = jnp.zeros(9, bool).at[move_from + 1].set(True)
+    got = np.asarray(viewmap.leg_headings(jnp.asarray(move_from), jnp.asarray(actions), reached))
+    want = np.zeros(9)
+    for m, (left, right) in zip(move_from, actions):
+        want[m + 1] = want[m] + viewmap.TURN_RAD_PER_UNIT * (right - left) / 2
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    assert want[7] == 0.0 and want[8] != 0.0  # leg 2 starts its own frame
+
+
+def test_a_dock_joins_the_legs_first_spots_by_turns_never_by_free_links():
+    """Docked, leg 2's views at the dock (7, 8) join leg 1's (0-3) by one turn of their
+    heading difference where it is within SPIN_MAX, and no link between the legs is free,
+    even between identical views."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(6).random((9, 24, 40), dtype=np.float32)
+    strips[7] = strips[0]  # the same view of the dock
+    reached = jnp.zeros(9, bool).at[move_from + 1].set(True)
+    heading = np.asarray(viewmap.leg_headings(jnp.asarray(move_from), jnp.asarray(actions), reached))
+    apart = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+    docked = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True, docked=True)
+    assert not np.isfinite(np.asarray(apart.the_map.cost)[:4, 7:]).any()
+    cost, action = np.asarray(docked.the_map.cost), np.asarray(docked.the_map.action)
+    for i in range(4):
+        for j in (7, 8):
+            turn = heading[j] - heading[i]
+            if abs(turn) <= viewmap.SPIN_MAX:
+                assert cost[i, j] == 1.0 and cost[j, i] == 1.0, (i, j)
+                np.testing.assert_allclose(action[i, j], np.array([-1, 1]) * turn / viewmap.TURN_RAD_PER_UNIT, atol=1e-6)
+            else:
+                assert not np.isfinite(cost[i, j]), (i, j)
+
+
+def _gate_navigator(**options):
+    """Views 0 and 8 look alike: view 0 faces the dock's heading, view 8 0.71 rad from it (leg
+    2's recorded turn); a docked map puts both in one frame."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(7).random((9, 24, 40), dtype=np.float32)
+    strips[8] = strips[0]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True, docked=True)
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    return vm, strips, repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, **options)
+
+
+def test_the_heading_gate_keeps_the_look_alike_that_faces_the_dead_reckoned_heading():
+    vm, strips, nav = _gate_navigator(heading_gate=0.3)
+    facing = np.asarray(vm.heading)
+    assert abs(facing[8] - facing[0]) > 0.6
+    for robot_heading, want in ((facing[0], {0}), (facing[8], {8}), (np.nan, {0, 8})):
+        carry = nav.init(jax.random.key(0))
+        carry = carry[:9] + (jnp.float32(robot_heading),) + carry[10:]
+        carry, _ = nav.decide(carry, jnp.asarray(strips[0]))
+        assert set(np.flatnonzero(np.asarray(carry[8]))) == want, robot_heading  # the candidates
+
+
+def test_a_start_believed_at_the_goal_backs_off_before_it_can_arrive():
+    """The robot sees the goal view 6: by default it arrives at once; with `confirm_start` it
+    drives view 6's recorded move backwards (to view 5) and is still running."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(8).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    for confirm, outcome, want in ((False, repeat.REACHED, np.zeros(2)), (True, repeat.RUNNING, -actions[5])):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, confirm_start=confirm,
+                                     min_correction=float("inf"))
+        carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[6]))
+        assert int(carry[0]) == outcome
+        np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)

@@ -141,7 +141,7 @@ class RepeatNavigator:
             homing = (~plan.reachable & known & jnp.any(self.goal) & home.reachable
                       & (first_move_of(vm, home) < home.num_nodes - 1))
             plan = jax.tree.map(lambda a, b: jnp.where(homing, a, b), home, plan)
-        off_map = jnp.bool_(False)
+        off_map = backing = jnp.bool_(False)
         if self.confirm_start:  # believed at the goal before any move: back off two recorded moves and return
             at_goal_now = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1)
             backoff = jnp.where(running & (moves == 0), jnp.where(at_goal_now, CONFIRM_MOVES, -2), backoff)
