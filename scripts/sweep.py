@@ -67,7 +67,7 @@ def build(args):
     protocol = protocols.get(args.protocol or DEFAULT_PROTOCOL)
     if len(protocol.scenes) > 1 or protocol.navigate_in:
         raise ValueError(f"--protocol {protocol.name} learns in {len(protocol.scenes)} phases, the sweep in one: "
-                         f"run it with scripts/reproduce.py --only {protocol.name}")
+                         f"run it with scripts/phases.py --protocol {protocol.name}")
     config = protocol.config("quick" if args.quick else "full", flags + list(args.set))
     seeds = args.seeds if args.seeds is not None else (8 if args.quick else 64)
     if seeds < 1:

@@ -247,6 +247,10 @@ class Config:
         for name, kind in GROUPS.items():
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Config.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        docked = self.explore.policy == "guide" and self.explore.guide_dock
+        if self.nav.heading_gate > 0 and not docked:
+            raise ValueError("nav.heading_gate needs legs that share one frame of headings: the guide with "
+                             "explore.guide_dock=True (otherwise each leg's headings start at a random heading)")
 
     def replace(self, values: typing.Mapping[str, typing.Any]) -> "Config":
         """A copy with dotted fields (`{"nav.sigma": 3.0}`) replaced; each group is validated again."""

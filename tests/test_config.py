@@ -35,7 +35,8 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
            "nav.links", "nav.repeat_penalty", "nav.view_blur", "nav.reverse", "nav.remove_mean",
            "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "nav.goal_ratio",
            "explore.guide_face_place", "nav.home_search", "nav.spots", "nav.distinctive",
-           "nav.sure_arrival", "nav.sequence"}  # fields earlier versions did not have
+           "nav.sure_arrival", "nav.sequence", "explore.guide_dock", "nav.heading_gate",
+           "nav.confirm_start"}  # fields earlier versions did not have
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config
@@ -75,3 +76,14 @@ def test_protocols_declare_the_papers_experiments():
         protocols.get("exp9")
     with pytest.raises(ValueError, match="unknown config field 'nav.speed'"):
         protocols.Protocol(name="x", title="x", section="x", settings={"nav.speed": 2})
+
+
+def test_the_heading_gate_needs_a_docked_exploration():
+    """Dead-reckoned headings compare views of different legs only when every leg began at
+    one dock: without it the config is refused, with it (exp2_tour) it is taken."""
+    with pytest.raises(ValueError, match="nav.heading_gate needs legs that share one frame"):
+        Config().replace({"nav.heading_gate": 0.8})
+    config = protocols.get("exp2_tour").config("full")
+    assert config.explore.guide_dock and config.nav.heading_gate == 0.8 and config.nav.confirm_start
+    with pytest.raises(ValueError, match="explore.guide_dock=True"):
+        config.replace({"explore.guide_dock": False})

@@ -107,3 +107,20 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
     loaded = checkpoint.load(killed, seed=3)
     again = checkpoint.load(tiny_sweep, seed=3)
     assert int(loaded["state"].places.alive.sum()) == int(again["state"].places.alive.sum())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--protocol", "tour"], "learns in one phase: run it with scripts/sweep.py"),
+    (["--seeds", "0"], "--seeds must be at least 1"),
+    (["--set", "nav.heading_gate=-1"], "heading_gate"),
+])
+def test_the_phases_script_fails_in_one_line_before_compiling(capsys, args, message):
+    """scripts/phases.py (the protocols that learn in phases) answers bad input in one line."""
+    spec = importlib.util.spec_from_file_location("phases_script", SWEEP[1].replace("sweep.py", "phases.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    t0 = time.time()
+    assert module.main(args) == 2
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and message in lines[0], lines
+    assert time.time() - t0 < 20

@@ -18,7 +18,11 @@ Built from known pieces (docs/findings.md measures each):
   searching, where views of other legs or phases may lead on; `distinctive` re-localizes
   only on views without a twin at another heading of their spot (`ViewMap.ambiguous`);
   `sure_arrival` does not arrive while a candidate outside the goal explains the image;
-  `sequence` keeps a re-localizing robot to views one edge from its last candidates.
+  `sequence` keeps a re-localizing robot to views one edge from its last candidates;
+  `heading_gate` (legs from one dock) re-localizes only on views facing the heading reckoned
+  from the last tracked view and the turns made since; `confirm_start` makes a robot that
+  believes it starts at its goal back off two recorded moves first, and end LOST when the
+  view there matches nothing (its start was a look-alike).
 It reads only its camera and its view map; the goal is a set of views.
 """
 
