@@ -148,7 +148,7 @@ def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Arr
     idx = jnp.arange(n)
     on_the_spot = jnp.abs(actions[:, 0] + actions[:, 1]) < 1e-3
     drove = jnp.zeros(n, bool).at[move_from + 1].set(~on_the_spot)
-    turn = TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2
+    turn = action_turn(actions)
     turned = jnp.zeros(n).at[move_from + 1].set(jnp.where(on_the_spot, turn, 0.0))
     spot = jax.lax.cummax(jnp.where(~reached | drove, idx, 0))
     total = jnp.cumsum(turned)
@@ -179,7 +179,7 @@ def _turns_agree(close: Array, shift: Array, move_from: Array, actions: Array, r
     another heading fails the prediction."""
     n = close.shape[0]
     idx = jnp.arange(n)
-    turn = jnp.zeros(n).at[move_from].set(TURN_RAD_PER_UNIT * (actions[:, 1] - actions[:, 0]) / 2)
+    turn = jnp.zeros(n).at[move_from].set(action_turn(actions))
     prv = jnp.maximum(idx - 1, 0)
     has_next = reached[nxt] & (idx + 1 < n)
     has_prev = reached  # a view some move reaches has a previous view
