@@ -490,13 +490,14 @@ def join_traces(first: Trace, second: Trace) -> Trace:
 def run_phases(phases: tuple[env.World, ...], navigated: env.World, config: Config, key: Array) -> tuple[dict, ...]:
     """Explore the `phases` in turn, each continuing the last one's memories (Experiment 2,
     Sec. 5.4), and after each phase evaluate in the arena `navigated` with everything seen
-    so far (the traces joined). One seed; returns one `evaluate` output per phase."""
+    so far (the traces joined). One seed; returns one `evaluate` output per phase, with the
+    memories (`state`) and the joined `trace` after that phase."""
     state, trace, outs = init_state(config), None, []
     keys = jax.random.split(key, 2 * len(phases))
     for i, world in enumerate(phases):
         state, seen = explore(world, config, keys[2 * i], state, None if trace is None else trace.encoder)
         trace = seen if trace is None else join_traces(trace, seen)
-        outs.append(dict(evaluate(navigated, config, keys[2 * i + 1], state, trace), trace=trace))
+        outs.append(dict(evaluate(navigated, config, keys[2 * i + 1], state, trace), state=state, trace=trace))
     return tuple(outs)
 
 

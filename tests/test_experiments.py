@@ -1,8 +1,9 @@
 """Small versions of the paper's experiments, run as CI tests (few seeds, short exploration).
 
-They check what the pipeline must guarantee whatever the learning achieves: Experiment 2's
-second phase continues from the first one's memories; the wander walk is also the
-baseline's walk; Experiment 3's commands parse. The whole pipeline's checks (every task ends
+They check what the pipeline must guarantee whatever the learning achieves: the wander walk
+is also the baseline's walk; Experiment 3's commands parse. (That Experiment 2's second phase
+continues from the first one's memories is checked on the statistical tier's `exp2_tour`
+runs.) The whole pipeline's checks (every task ends
 with a recorded outcome, success is the simulator's ground truth, one compilation serves
 every seed, Exp 3's words name places of the map, the recognition oracle) run on the
 statistical tier's Experiment 4 programs; the same key giving the same result is checked by
@@ -14,15 +15,17 @@ and printed here, and the README says why it is low.
 """
 
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from soiam_jax import experiment, metrics, navigate, navigators, sweep, symbols
+from soiam_jax.navigators import perception
 from soiam_jax.navigators.paper import empty_plan
 from soiam_jax.world import env
 
-TINY = {"explore.moves": 24, "explore.guide_leg_moves": 12, "nav.moves": 6, "eval.queries_per_place": 1}
 
 
 COMMANDS = ("ichi kara ni e ite", "san kara yon e ite", "go from one to two", "go from three to four")
@@ -33,39 +36,15 @@ def _tasks(commands):
     return tuple("{}>{}".format(*symbols.parse_command(c, WORDS)) for c in commands)
 
 
-def test_exp2_second_phase_continues_from_the_first():
-    config = experiment.Config().replace({**TINY, "eval.tasks": ("one>two",)})
-    phase1, phase2 = (experiment.load_world(config, s) for s in ("exp2_phase1", "exp2_phase2"))
-
-    @jax.jit
-    def both(key):
-        k1, k2 = jax.random.split(key)
-        s1, t1 = experiment.explore(phase1, config, k1, experiment.init_state(config))
-        s2, t2 = experiment.explore(phase2, config, k2, s1)
-        return s1, s2, t1, t2
-
-    s1, s2, t1, t2 = jax.vmap(both)(jax.random.split(jax.random.key(0), 2))
-    # Phase 1 never crosses the red wall at x = 0.2, phase 2 never the blue one at x = -0.2.
-    assert (np.asarray(t1.poses)[..., 0] < 0.2).all() and (np.asarray(t2.poses)[..., 0] > -0.2).all()
-    # The default exploration is the uniform random walk, not the wander (test_policies).
-    actions = np.asarray(t1.actions)
-    assert config.explore.walk == "uniform" and (actions.max(-1) < 0.999).any() and actions.mean() < 0.5
-    # Phase 2 keeps phase 1's nodes and adds its own (no deletion by default).
-    alive1, alive2 = np.asarray(s1.places.alive), np.asarray(s2.places.alive)
-    assert (alive2 >= alive1).all() and (alive2.sum(-1) > alive1.sum(-1)).all()
-    # Its associations too: every association of phase 1 is still there.
-    valid1, valid2 = np.asarray(s1.assoc.valid), np.asarray(s2.assoc.valid)
-    assert (valid2 >= valid1).all() and (valid2.sum(-1) > valid1.sum(-1)).all()
-
-
 def test_exp3_commands_parse_into_tasks():
     """Experiment 3's commands, Japanese and English, parse into start>goal tasks over the
     scene's words (their runs: the statistical tier, on Exp 4's tour)."""
     assert _tasks(COMMANDS) == ("ichi>ni", "san>yon", "one>two", "three>four")
 
 
-class _StandStill:
-    """A navigator that never moves: `navigate.run` then steps only the baseline beside it."""
+class _Drive:
+    """A navigator that drives one arc forever and records nothing: `navigate.run` steps the
+    baseline beside it, and its episode keeps the views it was shown."""
 
     max_moves = 40
 
@@ -74,32 +53,42 @@ class _StandStill:
 
     def decide(self, carry, image):
         del image
-        return carry, navigators.Decision(action=jnp.zeros(2), go=jnp.bool_(False), believed=jnp.int32(-1),
-                                          expected=jnp.int32(-1))
+        return carry, navigators.Decision(action=jnp.asarray([0.45, 0.3]), go=jnp.bool_(True),
+                                          believed=jnp.int32(-1), expected=jnp.int32(-1))
 
     def summary(self, carry):
         return dict(outcome=jnp.int32(navigate.OUT_OF_MOVES), moves=jnp.int32(0), replans=jnp.int32(0),
                     first_plan=empty_plan(4, 2))
 
 
-def test_wander_walk_is_also_the_baseline_walk():
+def test_wander_walk_is_also_the_baseline_walk_and_the_oracle_shows_the_nearest_shot():
     """`explore.walk="wander"` gives the random-walk baseline of every task
     (`experiment.baseline_for`, what `evaluate` runs) the same walk: at full speed on arcs,
     with 40 moves and the oracle stop, it reaches the blocks' places 0.3 m from the centre in
     about a third of the runs (measured 7/32 here, 2/32 with the uniform walk;
     10/32 through `evaluate` after 200-move explorations with the Exp 4 options). 8 seeds x 4
-    places from the spawn facing anywhere, in `navigate.run` beside a robot that stands
-    still; a broken pass-through would give the uniform walk."""
+    places from the spawn facing anywhere, in `navigate.run` beside a robot that drives an
+    arc; a broken pass-through would give the uniform walk.
+
+    The driving robot sees through `perception.oracle_view` (`nav.perception="oracle"`, the
+    recognition ablation) over 48 made-up shots: before every move its centre window is the
+    window of the shot nearest its true pose (metres + ORACLE_YAW_M × |Δyaw|), recomputed
+    here in NumPy, and the rest of the image is the camera's."""
     config = experiment.Config().replace({"explore.walk": "wander", "nav.moves": 40})
     world = experiment.load_world(config)
     targets = jnp.asarray([world.places[w][:2] for w in world.places], jnp.float32)
     assert experiment.baseline_for(world, config, targets[0]).walk == "wander"
+    rng = np.random.default_rng(0)
+    shots = np.concatenate([rng.uniform(-0.35, 0.35, (48, 2)), rng.uniform(-np.pi, np.pi, (48, 1))], 1)
+    windows = rng.uniform(0, 1, (48, 24 * 24)).astype(np.float32)
+    oracle = functools.partial(perception.oracle_view, shot_poses=jnp.asarray(shots, jnp.float32),
+                               shot_windows=jnp.asarray(windows))
 
     @jax.jit
     def walk(key):
         def one(target, k):
             baseline = experiment.baseline_for(world, config, target)
-            return navigate.run(world, _StandStill(), env.reset(world, k), k, baseline=baseline)
+            return navigate.run(world, _Drive(), env.reset(world, k), k, baseline=baseline, perceive=oracle)
         return jax.vmap(one)(targets, jax.random.split(key, len(targets)))
 
     episodes = jax.vmap(walk)(sweep.seed_keys(0, np.arange(8)))
@@ -108,6 +97,15 @@ def test_wander_walk_is_also_the_baseline_walk():
     np.testing.assert_array_equal(success, walked <= config.eval.success_radius)  # the oracle stop, from true poses
     print("wander baseline, 8 seeds x 4 places:", int(success.sum()), "of", success.size)
     assert success.sum() >= 4
+
+    poses = np.asarray(episodes.poses, np.float64).reshape(-1, 3)  # every pose the driving robot saw from
+    seen = np.asarray(episodes.images).reshape(len(poses), 40, 40)
+    cost = (np.linalg.norm(shots[None, :, :2] - poses[:, None, :2], axis=-1)
+            + perception.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[None, :, 2] - poses[:, None, 2])))))
+    np.testing.assert_array_equal(seen[:, 8:32, 8:32].reshape(len(poses), -1), windows[cost.argmin(1)])
+    assert np.ptp(poses[:, :2], axis=0).min() > 0.05  # it drove: the shots shown changed
+    assert len(np.unique(cost.argmin(1))) > 3
+    assert seen[:, :8].std() > 0.01  # outside the window: the camera
 
 
 def test_toward_goal_on_the_symbols_arena():

@@ -1,6 +1,7 @@
 """`memory.features="learned"`: each seed trains its own encoder on its exploration and the
 memory layer learns in the encoder's feature space; the encoder is checkpointed with the
-memories and comes back exactly from `soiam_jax.checkpoint.load`."""
+memories and comes back exactly from `soiam_jax.checkpoint.load`; navigation traces in that
+space."""
 
 import jax
 import jax.numpy as jnp
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 import soiam_jax as sj
-from soiam_jax import checkpoint, encoder, experiment, navigate, sweep
+from soiam_jax import checkpoint, encoder, experiment, learner, sweep
 
 CONFIG = experiment.Config().replace({
     "memory.features": "learned", "memory.encoder_steps": 30, "memory.encoder_dim": 16, "explore.moves": 10,
@@ -16,9 +17,17 @@ CONFIG = experiment.Config().replace({
     "eval.tasks": ("spawn>camera", "spawn>rocket")})
 
 
+def _explore(world, key):
+    """A seed's exploration and map, as `experiment.run` makes them, without navigating."""
+    state, trace = experiment.explore_seed(world, CONFIG, key)
+    the_map = learner.build_map(experiment.learner_params(CONFIG), state, unit=CONFIG.memory.place_unit)
+    return dict(state=state, trace=trace, encoder=trace.encoder, map=the_map)
+
+
 @pytest.fixture(scope="module")
 def learned_run():
-    world, fn = experiment.compile_run(CONFIG)
+    world = experiment.load_world(CONFIG)
+    fn = jax.jit(jax.vmap(lambda k: _explore(world, k)))
     keys = sweep.seed_keys(0, np.arange(2))
     return world, fn, keys, fn(keys)
 
@@ -37,8 +46,19 @@ def test_memory_lives_in_the_encoders_space(learned_run):
     assert norms.size > 0 and norms.max() <= 1 + 1e-4
     # each seed has its own encoder
     assert not np.allclose(np.asarray(enc["w0"][0]), np.asarray(enc["w0"][1]))
-    outcomes = np.asarray(out["metrics"]["outcome"])
-    assert set(np.unique(outcomes)) <= {navigate.REACHED, navigate.NO_PATH, navigate.LOST, navigate.OUT_OF_MOVES}
+
+
+def test_navigation_reads_the_encoders_space(learned_run):
+    """Navigation on learned features traces with the encoder's memories: the goal and start
+    views go through the encoder (`evaluate` on one seed's exploration, traced, not
+    compiled: navigation itself is the raw features' code, tested with them)."""
+    world, _, keys, out = learned_run
+    one = jax.tree.map(lambda a: a[0], {k: out[k] for k in ("state", "trace")})
+    shapes = jax.eval_shape(lambda k, s, t: experiment.evaluate(world, CONFIG, k, s, t), keys[0], one["state"],
+                            one["trace"])
+    tasks = len(CONFIG.eval.tasks)
+    assert shapes["metrics"]["outcome"].shape == (tasks,) and shapes["metrics"]["success"].dtype == jnp.bool_
+    assert shapes["map"].cost.shape[-1] == CONFIG.memory.place_capacity
 
 
 def test_same_key_same_encoder_one_compilation(learned_run):

@@ -147,15 +147,19 @@ def test_wander_drives_ahead_turns_away_when_blocked_and_covers_the_arena():
 
 def test_experiment_rollout_uses_the_configured_walk():
     """`explore.walk="wander"` explores with `wander_action` (checked on the rollout's own
-    true poses); the default stays the uniform walk (its rollout's actions are checked in
-    test_experiments' Experiment 2 test, which explores with the defaults)."""
+    true poses); the default stays the uniform walk, whose actions are not the wander's
+    full-speed arcs (both rollouts in one program)."""
     from soiam_jax import experiment
     assert experiment.Config().explore.walk == "uniform"
-    config = experiment.Config().replace({"explore.walk": "wander", "explore.moves": 24})
+    default = experiment.Config().replace({"explore.moves": 24})
+    config = default.replace({"explore.walk": "wander"})
     world = experiment.load_world(config)
-    seen = jax.jit(lambda k: experiment.rollout(world, config, k))(jax.random.key(2))
+    seen, uniform = jax.jit(lambda k: (experiment.rollout(world, config, k), experiment.rollout(world, default, k)))(
+        jax.random.key(2))
     poses, actions = np.asarray(seen.poses[0]), np.asarray(seen.actions[0])
     _wander_rule_holds(poses[:-1], actions, poses[1:], config.explore.wander_steer)
+    walked = np.asarray(uniform.actions)
+    assert (walked.max(-1) < 0.999).any() and walked.mean() < 0.5 and np.abs(walked).max() <= 1
 
 
 def test_a_docked_guide_starts_every_leg_at_the_spawn_and_odometry_follows_the_simulators_yaw():

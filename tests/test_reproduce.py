@@ -6,10 +6,12 @@ import importlib.util
 import json
 import pathlib
 
+import numpy as np
 import pytest
 
 from soiam_jax import protocols
 from soiam_jax.report import markdown, run
+from soiam_jax.report import stats as report_stats
 from soiam_jax.report.configs import build_configs
 from soiam_jax.report.paper import EXPERIMENTS, SIZES
 
@@ -117,3 +119,66 @@ def test_task_tables_carry_spl_or_say_it_was_not_recorded():
     assert "| `spawn>one` | 50 % [20, 80] (2/4) | — |" in pooled
     assert pooled.endswith("over all tasks 0.40 [0.30, 0.50] (mean [95 % interval] over seeds).")
     assert markdown.task_markdown([row]).endswith("SPL was not recorded for this run.")
+
+
+def _phases_row(after, success, runs, outcomes, spl, walk=0):
+    from soiam_jax import stats
+
+    rate, low, high = stats.wilson(success, runs)
+    return {"after": after, "runs": runs, "success": success, "rate": rate, "low": low, "high": high,
+            "baseline_success": walk, "spl": spl, "outcomes": outcomes, "per_task": []}
+
+
+def test_the_headline_puts_both_navigators_side_by_side(tmp_path):
+    """The headline's second table: per guided protocol of ablation.json, the paper's result,
+    both navigators (k/n, Wilson interval, SPL) and the walk; Experiment 2's two rows from
+    phases.json, after phase 1 counting the runs that end with no path or off the map."""
+    ablation_path, phases_path = tmp_path / "ablation.json", tmp_path / "phases.json"
+    assert "Not run" in "\n".join(markdown.navigators_headline(ablation_path, phases_path))
+    rows = [_ablation_row("paper navigator", 3, 8, [0.375, 0.137, 0.694], 0.25, [0, 3, 1, 0, 4]),
+            _ablation_row("repeat navigator (all pieces)", 7, 8, [0.875, 0.529, 0.978], 0.81, [0, 7, 0, 0, 1]),
+            _ablation_row("random walk, oracle stop", 1, 8, [0.125, 0.022, 0.471], float("nan"), [])]
+    ablation_path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)",
+                                         "about": {"tour": "2 seeds on a test"}, "rows": {"tour": rows}}))
+    phase = {"repeat": {"phases": [_phases_row("exp2_phase1", 0, 8, {"no_path": 6, "lost": 1, "out_of_moves": 1}, 0.0),
+                                   _phases_row("exp2_phase2", 8, 8, {"reached": 8}, 0.9, walk=1)]},
+             "paper": {"phases": [_phases_row("exp2_phase1", 0, 8, {"reached": 5, "no_path": 3}, 0.0),
+                                  _phases_row("exp2_phase2", 1, 8, {"reached": 4, "lost": 4}, 0.1, walk=1)]}}
+    phases_path.write_text(json.dumps({"protocol": "exp2_tour", "seeds": 4, "first": 8, "backend": "cpu",
+                                       "date": "2026-12-18", "navigators": phase}))
+    text = "\n".join(markdown.navigators_headline(ablation_path, phases_path))
+    assert ("| 1 | `tour`: spawn, facing anywhere → each block by its image | — | 3/8 = 37.5 % [13.7, 69.4], SPL 0.25 "
+            "| 7/8 = 87.5 % [52.9, 97.8], SPL 0.81 | 1/8 = 12.5 % [2.2, 47.1] |") in text
+    assert "| 2 | `exp2_tour`: one ↔ two after phase 1, ending with no path or off the map | no path | " \
+           "3/8 = 37.5 % [13.7, 69.4]; believed reached 5, true success 0 | " \
+           "7/8 = 87.5 % [52.9, 97.8]; believed reached 0, true success 0 | — |" in text
+    assert "8/8 = 100.0 % [67.6, 100.0], SPL 0.90 | 1/8 |" in text
+    assert "- `tour`: 2 seeds on a test" in text and "--navigators repeat,paper --seeds 4 --first 8" in text
+    assert "exp4" not in text  # a protocol not in ablation.json has no row
+
+
+def test_task_rows_carry_their_spl():
+    """`stats.task_table` keeps each task's SPL, the mean over seeds of its column."""
+    m = {k: np.zeros((4, 2), bool) for k in ("success", "path_found", "baseline_success", "toward_goal",
+                                              "baseline_toward_goal")}
+    m.update(goal_cluster=np.zeros((4, 2), int), outcome=np.ones((4, 2), int), moves=np.full((4, 2), 9))
+    m["spl"] = np.asarray([[0.8, 0.0], [0.6, 0.5], [0.0, 0.5], [1.0, 0.0]])
+    rows = report_stats.task_table(m, ("a>b", "c>d"))
+    assert [r["spl"] for r in rows] == pytest.approx([0.6, 0.25])
+    del m["spl"]
+    assert "spl" not in report_stats.task_table(m, ("a>b", "c>d"))[0]
+
+
+def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys):
+    """`ablate_navigator.py --merge` keeps the other protocols of an ablation.json, with how
+    each was made, and refuses one of other seeds before running anything."""
+    spec = importlib.util.spec_from_file_location("ablate_script", SCRIPT.parent / "ablate_navigator.py")
+    ablate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ablate)
+    (tmp_path / "ablation.json").write_text(json.dumps({"seeds": 32, "seed": 0, "device": "1 x cpu (cpu)",
+                                                         "about": {"exp4": "32 seeds, earlier"},
+                                                         "rows": {"exp4": ["e"], "tour": ["t"]}}))
+    args = ablate.argparse.Namespace(seeds=32, seed=0, protocol="tour")
+    assert ablate._kept(tmp_path / "ablation.json", args) == {"rows": {"exp4": ["e"]}, "about": {"exp4": "32 seeds, earlier"}}
+    assert ablate.main(["--protocol", "tour", "--seeds", "16", "--merge", "--out", str(tmp_path)]) == 2
+    assert "holds 32 seeds from base seed 0, this run 16 from 0" in capsys.readouterr().err

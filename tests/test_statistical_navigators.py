@@ -7,16 +7,15 @@ run on the same tasks, and between navigators run on the same memories and task 
 
 One exploration program (the tour, 8 seeds a call) serves every evaluation: 32 seeds for
 the paper's navigator, whose margin over the random walk is small, and the first 8 of them
-for the repeat navigator, whose margins are large, and for the pipeline checks of perfect
-recognition (`nav.perception="oracle"`) on Exp 3's commands."""
+for the repeat navigator, whose margins are large, on Exp 4's rooms and on Exp 3's commands.
+(Perfect recognition, `nav.perception="oracle"`, is checked in test_experiments' wander
+program against a NumPy reference.)"""
 
 import jax
-import numpy as np
 import pytest
 
 from ground_truth import check_outcomes_and_ground_truth, concatenate, greater, report
-from soiam_jax import experiment, features, protocols
-from soiam_jax.navigators import perception
+from soiam_jax import experiment, protocols
 
 pytestmark = pytest.mark.statistical
 
@@ -27,18 +26,15 @@ CHUNKS, SEEDS = 4, 8  # 32 seeds, 8 a call: the CPU's fastest batch per seed
 def tour():
     """The paper's navigator with the options that follow the paper's text on Exp 4's rooms
     (32 seeds); on the first 8 seeds, the repeat navigator on the same rooms and on Exp 3's
-    commands (`exp3_tour`, its own random walk), and the paper's navigator with perfect
-    recognition on Exp 3's commands. Every run's ground truth checked. Returns the metrics
-    (paper, repeat, commands, oracle) and the oracle's config and outputs."""
+    commands (`exp3_tour`, its own random walk). Every run's ground truth checked. Returns
+    the metrics (paper, repeat, commands) and the world."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat", "eval.baseline": False})
     commands = protocols.EXP3_TOUR.config("full")
-    oracle = protocols.EXP4_ORACLE.config("full").replace({"eval.tasks": commands.eval.tasks,
-                                                            "eval.baseline": False})
     world = experiment.load_world(paper)
     explore = jax.jit(jax.vmap(lambda k: experiment.explore_seed(world, paper, k)))
     papers, firsts = (jax.jit(jax.vmap(lambda k, s, t, cs=cs: experiment.evaluate_navigators(world, paper, cs, k, s, t)))
-                      for cs in ((paper,), (repeat, commands, oracle)))
+                      for cs in ((paper,), (repeat, commands)))
     chunks, first = [], None
     for i, keys in enumerate(jax.random.split(jax.random.key(1), CHUNKS * SEEDS).reshape(CHUNKS, SEEDS)):
         state, trace = explore(keys)
@@ -47,12 +43,10 @@ def tour():
             first = jax.device_get(firsts(keys, state, trace))
     assert explore._cache_size() == papers._cache_size() == 1  # one compilation serves every seed
     m_paper = check_outcomes_and_ground_truth(world, paper, concatenate(chunks))
-    m_repeat, m_commands, m_oracle = (check_outcomes_and_ground_truth(world, c, o)
-                                      for c, o in zip((repeat, commands, oracle), first))
+    m_repeat, m_commands = (check_outcomes_and_ground_truth(world, c, o) for c, o in zip((repeat, commands), first))
     report(f"exp4, {CHUNKS * SEEDS} seeds", (paper,), (m_paper,))
-    report(f"exp4, exp3_tour and exp3 oracle, first {SEEDS} seeds", (repeat, commands, oracle),
-           (m_repeat, m_commands, m_oracle))
-    return (m_paper, m_repeat, m_commands, m_oracle), (world, oracle, first[2])
+    report(f"exp4 and exp3_tour, first {SEEDS} seeds", (repeat, commands), (m_repeat, m_commands))
+    return (m_paper, m_repeat, m_commands), world
 
 
 def test_exp4_papers_navigator_beats_the_random_walk(tour):
@@ -66,7 +60,7 @@ def test_exp4_papers_navigator_beats_the_random_walk(tour):
 def test_exp4_repeat_navigator_beats_the_papers_and_the_random_walk(tour):
     """The repeat navigator on the same memories and tasks as the paper's, first 8 seeds x 4
     rooms (measured 32/32, and 128/128 on all 32 seeds in one program)."""
-    m_paper, m_repeat, _, _ = tour[0]
+    m_paper, m_repeat, _ = tour[0]
     paper, walk = m_paper["success"][:SEEDS], m_paper["baseline_success"][:SEEDS]
     assert greater(m_repeat["success"], paper) < 0.01
     assert greater(m_repeat["success"], walk) < 0.01
@@ -88,29 +82,8 @@ WORDS = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
 def test_exp3_words_name_places_of_the_map(tour):
     """After Exp 4's tour every word of Exp 3's commands was bound to views of its block
     and names a place of the memory (`nav.word_binding="visit"`), first 8 seeds."""
-    (_, _, _, m), (world, _, _) = tour
+    (_, _, m), world = tour
     names = tuple(world.places)
     goal = m["place_of_goal"]  # [S, P] the place each word names now
     assert (goal[:, [names.index(w) for w in WORDS]] >= 0).all()
     assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
-
-
-def test_oracle_perception_sees_the_exploration_view_nearest_the_true_pose(tour):
-    """`nav.perception="oracle"` (the recognition ablation of Exp 4), the paper's navigator
-    on Exp 3's commands: before every move the navigator's test window is the centre window
-    of the exploration image taken nearest to its true pose (metres + ORACLE_YAW_M × |Δyaw|),
-    recomputed here in NumPy from the episode's true poses and the trace; the ground-truth
-    metrics hold as with the camera (checked in the fixture)."""
-    _, (_, config, out) = tour
-    assert config.nav.perception == "oracle" and config.nav.navigator == "paper"
-    shots = np.asarray(out["trace"].poses, np.float64)  # [S, N, 3]
-    windows = np.asarray(out["trace"].windows)  # [S, N, 576]
-    poses = np.asarray(out["episodes"].poses, np.float64)  # [S, T, M + 1, 3]
-    seen = np.asarray(jax.vmap(jax.vmap(jax.vmap(features.centre_window)))(out["episodes"].images))
-    seen = seen.reshape(seen.shape[:3] + (-1,))
-    for s, t, k in np.ndindex(poses.shape[:3]):
-        pose = poses[s, t, k]
-        cost = (np.linalg.norm(shots[s, :, :2] - pose[:2], axis=-1)
-                + perception.ORACLE_YAW_M * np.abs(np.angle(np.exp(1j * (shots[s, :, 2] - pose[2])))))
-        shown = np.flatnonzero((windows[s] == seen[s, t, k]).all(-1))  # the shots this view is a copy of
-        assert shown.size and cost[shown].min() <= cost.min() + 1e-5, (s, t, k)

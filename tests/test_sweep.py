@@ -113,6 +113,7 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
     (["--protocol", "tour"], "learns in one phase: run it with scripts/sweep.py"),
     (["--seeds", "0"], "--seeds must be at least 1"),
     (["--set", "nav.heading_gate=-1"], "heading_gate"),
+    (["--navigators", "repeat,bogus"], "navigator"),
 ])
 def test_the_phases_script_fails_in_one_line_before_compiling(capsys, args, message):
     """scripts/phases.py (the protocols that learn in phases) answers bad input in one line."""

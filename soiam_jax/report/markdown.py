@@ -15,6 +15,7 @@ from soiam_jax.report import ablation
 from soiam_jax.report.differences import differences
 from soiam_jax.report.paper import PAPER, PAPER_GOAL_IMAGES, TOWARD
 from soiam_jax.report.text import num, outcomes_text, pct, verdict
+from soiam_jax.stats import wilson as wilson_tuple
 
 
 def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
@@ -24,7 +25,10 @@ def write_report(out: pathlib.Path, R: dict, configs: dict) -> str:
     def navigators(R, configs):  # from the ablation.json beside results.json
         return navigators_markdown(out / "ablation.json")
 
-    for section in (_intro, _headline, _differences, _exp1, _exp2, _exp3, _exp4, _robustness, navigators,
+    def side_by_side(R, configs):  # from the ablation.json and phases.json beside results.json
+        return navigators_headline(out / "ablation.json", out / "phases.json")
+
+    for section in (_intro, _headline, side_by_side, _differences, _exp1, _exp2, _exp3, _exp4, _robustness, navigators,
                     _timings, _appendix):
         L.extend(section(R, configs))
     text = "\n".join(L) + "\n"
@@ -85,7 +89,8 @@ def _headline(R: dict, configs: dict) -> list[str]:
         for j, k in enumerate(PAPER_GOAL_IMAGES):
             t = e["per_task"][j]
             add(f"| 1 | reach training image {k} from image 0 (Fig. 12) | {PAPER['fig12']} | "
-                f"{pct(t['success'])}; path found {pct(t['path_found'])} | — | {pct(t['baseline_success'])} |")
+                f"{pct(t['success'])}; path found {pct(t['path_found'])} | {spl_text(t.get('spl'))} | "
+                f"{pct(t['baseline_success'])} |")
         s = e["pooled_spawn"]
         if s["success"]["n"]:
             add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | — | "
@@ -100,7 +105,7 @@ def _headline(R: dict, configs: dict) -> list[str]:
         for cmd, t in zip(E["exp3"]["commands"], E["exp3"]["per_task"]):
             paper = PAPER["exp3"] if "kara" in cmd["command"] else "— (English form, ours)"
             add(f"| 3 | \"{cmd['command']}\" → `{cmd['task']}` | {paper} | {pct(t['success'])}; "
-                f"path found {pct(t['path_found'])} | — | {pct(t['baseline_success'])} |")
+                f"path found {pct(t['path_found'])} | {spl_text(t.get('spl'))} | {pct(t['baseline_success'])} |")
     if "exp4" in E:
         p = E["exp4"]["pooled"]
         add(f"| 4 | spawn → room by name, guided training (all rooms) | {PAPER['exp4']} | {pct(p['success'])}; "
@@ -404,6 +409,87 @@ def ablation_sections(saved: dict) -> list[str]:
             L.append(f"- {label}: {_variant_text(by_variant.get(variant))}")
         L.extend(["", ablation.markdown(rows), ""])
     return L
+
+
+# The headline's protocols where the two navigators run on the same memories, in the order of
+# the paper's experiments: (experiment, protocol, what is asked, the paper's result).
+SIDE_BY_SIDE = (("1", "tour", "spawn, facing anywhere → each block by its image", "—"),
+                ("2", "exp2_tour", None, None),
+                ("3", "exp3_tour", "Exp 3's four commands, from the command's place (goal by word)",
+                 "reached (one run each, Fig. 17)"),
+                ("4", "exp4", "spawn → room by name", "about 90 % (Table 2)"),
+                ("—", "gallery", "spawn → each place by its image, an arena no experiment uses", "—"))
+
+
+def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) -> list[str]:
+    """The paper, the paper's navigator and the repeat navigator side by side, on the guided
+    protocols (the same memories and tasks for both navigators): from the ablation.json
+    (`scripts/ablate_navigator.py`) and, for Experiment 2, the phases.json
+    (`scripts/phases.py --navigators repeat,paper --out results/phases.json`) beside results.json."""
+    saved = json.loads(ablation_path.read_text()) if ablation_path.exists() else {"rows": {}}
+    phased = json.loads(phases_path.read_text()) if phases_path.exists() else None
+    L = ["## Headline: the paper's navigator and the repeat navigator\n",
+         "The paper's experiments after a guided exploration, where both navigators navigate the same memories "
+         "with the same task keys; true success k/n with its 95 % Wilson interval over seeds × tasks and SPL. "
+         "Each cell's run is named under the table.\n",
+         "| experiment | protocol: task | paper | paper's navigator | repeat navigator | random walk |",
+         "|---|---|---|---|---|---|"]
+    runs = []
+    for number, name, task, paper in SIDE_BY_SIDE:
+        if name == "exp2_tour":
+            if phased and phased["protocol"] == name:
+                L.extend(_phases_rows(phased))
+                runs.append(f"`{name}`: `python scripts/phases.py --navigators {','.join(phased['navigators'])} "
+                            f"--seeds {phased['seeds']}{' --first ' + str(phased['first']) if phased['first'] else ''}` "
+                            f"on {phased.get('date', '?')} ({phased['backend']})")
+            continue
+        rows = saved["rows"].get(name)
+        if not rows:
+            continue
+        by_variant = {r["variant"].strip(): r for r in rows}
+        walk = by_variant.get("random walk, oracle stop")
+        L.append(f"| {number} | `{name}`: {task} | {paper} | "
+                 f"{_cell(by_variant.get(PAPER_NAVIGATOR))} | {_cell(by_variant.get(REPEAT_NAVIGATOR))} | "
+                 f"{_cell(walk, spl=False)} |")
+        runs.append(f"`{name}`: {saved.get('about', {}).get(name, 'ablation.json')}")
+    if not runs:
+        return L[:1] + ["Not run: no `ablation.json` or `phases.json` beside results.json "
+                        "(`python scripts/ablate_navigator.py`, `python scripts/phases.py`).\n"]
+    return L + [""] + [f"- {run}" for run in runs] + [""]
+
+
+def _phases_rows(phased: dict) -> list[str]:
+    """Experiment 2's two rows (after phase 1: runs ending with no path or off the map; after
+    phases 1 + 2: true success) from a phases.json."""
+    def after(navigator, phase):
+        rows = phased["navigators"].get(navigator)
+        return None if rows is None else rows["phases"][phase]
+
+    def refused(row):  # after phase 1 the right answer is no path, or the goal off the map
+        if row is None:
+            return "not run"
+        k = row["outcomes"].get("no_path", 0) + row["outcomes"].get("lost", 0)
+        value, low, high = wilson_tuple(k, row["runs"])
+        return (f"{k}/{row['runs']} = {100 * value:.1f} % [{100 * low:.1f}, {100 * high:.1f}]; believed reached "
+                f"{row['outcomes'].get('reached', 0)}, true success {row['success']}")
+
+    def reached(row):
+        return "not run" if row is None else _cell(dict(row, interval=(row["rate"], row["low"], row["high"])))
+
+    walk = after("repeat", 1) or after("paper", 1)
+    return [f"| 2 | `exp2_tour`: one ↔ two after phase 1, ending with no path or off the map | no path | "
+            f"{refused(after('paper', 0))} | {refused(after('repeat', 0))} | — |",
+            f"| 2 | `exp2_tour`: one ↔ two after phases 1 + 2 | reached (one run, Fig. 14) | {reached(after('paper', 1))} | "
+            f"{reached(after('repeat', 1))} | {walk['baseline_success']}/{walk['runs']} |"]
+
+
+def _cell(row, spl=True) -> str:
+    """One run's true success as 'k/n = % [low, high], SPL s' in a table cell; 'not run' if absent."""
+    if row is None:
+        return "not run"
+    value, low, high = row["interval"]
+    text = f"{row['success']}/{row['runs']} = {100 * value:.1f} % [{100 * low:.1f}, {100 * high:.1f}]"
+    return text + (f", SPL {spl_text(row['spl'])}" if spl else "")
 
 
 def _variant_text(row) -> str:

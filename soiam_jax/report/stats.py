@@ -58,6 +58,7 @@ def task_table(metrics, tasks):
                      "reached_at_start_true": int(((metrics["outcome"][:, j] == 1) & (metrics["moves"][:, j] == 0)
                                                    & metrics["success"][:, j]).sum()),
                      "moves": mean_ci(metrics["moves"][:, j]),
+                     **({"spl": float(metrics["spl"][:, j].mean())} if "spl" in metrics else {}),
                      "outcomes": outcome_counts(metrics["outcome"][:, j])})
     return rows
 
