@@ -147,7 +147,7 @@ def test_the_headline_puts_both_navigators_side_by_side(tmp_path):
     phases_path.write_text(json.dumps({"protocol": "exp2_tour", "seeds": 4, "first": 8, "backend": "cpu",
                                        "date": "2026-12-18", "navigators": phase}))
     text = "\n".join(markdown.navigators_headline(ablation_path, phases_path))
-    assert ("| 1 | `tour`: spawn, facing anywhere → each block by its image | — | 3/8 = 37.5 % [13.7, 69.4], SPL 0.25 "
+    assert ("| 1 | `tour`: spawn, facing anywhere → each block by its image | — (not one of the paper's experiments) | 3/8 = 37.5 % [13.7, 69.4], SPL 0.25 "
             "| 7/8 = 87.5 % [52.9, 97.8], SPL 0.81 | 1/8 = 12.5 % [2.2, 47.1] |") in text
     assert "| 2 | `exp2_tour`: one ↔ two after phase 1, ending with no path or off the map | no path | " \
            "3/8 = 37.5 % [13.7, 69.4]; believed reached 5, true success 0 | " \

@@ -380,6 +380,7 @@ def _summary_spl(e: dict):
 
 PAPER_NAVIGATOR, REPEAT_NAVIGATOR = "paper navigator", "repeat navigator (all pieces)"
 PAPER_NAVIGATION = {"exp1": "fig12", "exp3": "exp3", "exp4": "exp4"}  # protocol -> its `paper` entry of navigation
+PAPER_NAVIGATION_TEXT = {"exp3_tour": "reached (one run of each command shown, Fig. 17)"}  # readings of a paper experiment
 
 
 def navigators_markdown(path: pathlib.Path) -> list[str]:
@@ -404,6 +405,8 @@ def ablation_sections(saved: dict) -> list[str]:
     for name, rows in saved["rows"].items():
         by_variant = {r["variant"].strip(): r for r in rows}
         L.append(f"### {_protocol_title(name)} (`{name}`)\n")
+        if name in saved.get("about", {}):
+            L.append(saved["about"][name] + "\n")
         L.append(f"- the paper: {_paper_navigation(name)}")
         for label, variant in (("the paper's navigator", PAPER_NAVIGATOR), ("the repeat navigator", REPEAT_NAVIGATOR)):
             L.append(f"- {label}: {_variant_text(by_variant.get(variant))}")
@@ -412,13 +415,11 @@ def ablation_sections(saved: dict) -> list[str]:
 
 
 # The headline's protocols where the two navigators run on the same memories, in the order of
-# the paper's experiments: (experiment, protocol, what is asked, the paper's result).
-SIDE_BY_SIDE = (("1", "tour", "spawn, facing anywhere → each block by its image", "—"),
-                ("2", "exp2_tour", None, None),
-                ("3", "exp3_tour", "Exp 3's four commands, from the command's place (goal by word)",
-                 "reached (one run each, Fig. 17)"),
-                ("4", "exp4", "spawn → room by name", "about 90 % (Table 2)"),
-                ("—", "gallery", "spawn → each place by its image, an arena no experiment uses", "—"))
+# the paper's experiments: (experiment, protocol, what is asked); exp2_tour's rows come from phases.json.
+SIDE_BY_SIDE = (("1", "tour", "spawn, facing anywhere → each block by its image"),
+                ("2", "exp2_tour", None),
+                ("3", "exp3_tour", "Exp 3's four commands, from the command's place (goal by word)"),
+                ("4", "exp4", "spawn → room by name"))
 
 
 def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) -> list[str]:
@@ -435,7 +436,7 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
          "| experiment | protocol: task | paper | paper's navigator | repeat navigator | random walk |",
          "|---|---|---|---|---|---|"]
     runs = []
-    for number, name, task, paper in SIDE_BY_SIDE:
+    for number, name, task in SIDE_BY_SIDE:
         if name == "exp2_tour":
             if phased and phased["protocol"] == name:
                 L.extend(_phases_rows(phased))
@@ -448,7 +449,7 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
             continue
         by_variant = {r["variant"].strip(): r for r in rows}
         walk = by_variant.get("random walk, oracle stop")
-        L.append(f"| {number} | `{name}`: {task} | {paper} | "
+        L.append(f"| {number} | `{name}`: {task} | {_paper_navigation(name)} | "
                  f"{_cell(by_variant.get(PAPER_NAVIGATOR))} | {_cell(by_variant.get(REPEAT_NAVIGATOR))} | "
                  f"{_cell(walk, spl=False)} |")
         runs.append(f"`{name}`: {saved.get('about', {}).get(name, 'ablation.json')}")
@@ -515,4 +516,5 @@ def _paper_navigation(name: str) -> str:
         paper = protocols.get(name).paper
     except ValueError:
         paper = {}
-    return paper.get(PAPER_NAVIGATION.get(name, ""), "— (not one of the paper's experiments)")
+    return paper.get(PAPER_NAVIGATION.get(name, ""),
+                     PAPER_NAVIGATION_TEXT.get(name, "— (not one of the paper's experiments)"))
