@@ -182,3 +182,13 @@ def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys):
     assert ablate._kept(tmp_path / "ablation.json", args) == {"rows": {"exp4": ["e"]}, "about": {"exp4": "32 seeds, earlier"}}
     assert ablate.main(["--protocol", "tour", "--seeds", "16", "--merge", "--out", str(tmp_path)]) == 2
     assert "holds 32 seeds from base seed 0, this run 16 from 0" in capsys.readouterr().err
+
+
+def test_the_headline_says_not_run_for_a_navigator_missing_from_phases_json(tmp_path):
+    """A phases.json of the repeat navigator alone: the paper's cells say "not run"."""
+    phase = {"repeat": {"phases": [_phases_row("exp2_phase1", 0, 4, {"no_path": 4}, 0.0),
+                                   _phases_row("exp2_phase2", 4, 4, {"reached": 4}, 0.9)]}}
+    (tmp_path / "phases.json").write_text(json.dumps({"protocol": "exp2_tour", "seeds": 2, "first": 0, "backend": "cpu",
+                                                      "navigators": phase}))
+    text = "\n".join(markdown.navigators_headline(tmp_path / "ablation.json", tmp_path / "phases.json"))
+    assert "| no path | not run | 4/4 = 100.0 %" in text and "| reached (one run, Fig. 14) | not run | 4/4" in text

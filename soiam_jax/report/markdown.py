@@ -478,10 +478,11 @@ def _phases_rows(phased: dict) -> list[str]:
         return "not run" if row is None else _cell(dict(row, interval=(row["rate"], row["low"], row["high"])))
 
     walk = after("repeat", 1) or after("paper", 1)
+    walked = "—" if walk is None else f"{walk['baseline_success']}/{walk['runs']}"
     return [f"| 2 | `exp2_tour`: one ↔ two after phase 1, ending with no path or off the map | no path | "
             f"{refused(after('paper', 0))} | {refused(after('repeat', 0))} | — |",
             f"| 2 | `exp2_tour`: one ↔ two after phases 1 + 2 | reached (one run, Fig. 14) | {reached(after('paper', 1))} | "
-            f"{reached(after('repeat', 1))} | {walk['baseline_success']}/{walk['runs']} |"]
+            f"{reached(after('repeat', 1))} | {walked} |"]
 
 
 def _cell(row, spl=True) -> str:
