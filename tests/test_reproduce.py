@@ -158,15 +158,18 @@ def test_the_headline_puts_both_navigators_side_by_side(tmp_path):
 
 
 def test_task_rows_carry_their_spl():
-    """`stats.task_table` keeps each task's SPL, the mean over seeds of its column."""
+    """`stats.task_table` keeps each task's SPL, the mean over seeds of its column, and
+    `stats.pooled` the mean over its runs."""
     m = {k: np.zeros((4, 2), bool) for k in ("success", "path_found", "baseline_success", "toward_goal",
                                               "baseline_toward_goal")}
     m.update(goal_cluster=np.zeros((4, 2), int), outcome=np.ones((4, 2), int), moves=np.full((4, 2), 9))
     m["spl"] = np.asarray([[0.8, 0.0], [0.6, 0.5], [0.0, 0.5], [1.0, 0.0]])
     rows = report_stats.task_table(m, ("a>b", "c>d"))
     assert [r["spl"] for r in rows] == pytest.approx([0.6, 0.25])
+    assert report_stats.pooled(m)["spl"] == pytest.approx(0.425)  # the robustness rows' SPL
+    assert report_stats.pooled(m, [1])["spl"] == pytest.approx(0.25)
     del m["spl"]
-    assert "spl" not in report_stats.task_table(m, ("a>b", "c>d"))[0]
+    assert "spl" not in report_stats.task_table(m, ("a>b", "c>d"))[0] and "spl" not in report_stats.pooled(m)
 
 
 def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys):

@@ -72,7 +72,8 @@ def pooled(metrics, columns=None):
     return {"success": wilson(s.sum(), s.size), "path_found": wilson(p.sum(), p.size),
             "baseline_success": wilson(b.sum(), b.size), "toward_goal": wilson(w.sum(), w.size),
             "baseline_toward_goal": wilson(bw.sum(), bw.size),
-            "outcomes": outcome_counts(np.asarray(metrics["outcome"])[:, cols])}
+            "outcomes": outcome_counts(np.asarray(metrics["outcome"])[:, cols]),
+            **({"spl": float(np.asarray(metrics["spl"])[:, cols].mean())} if "spl" in metrics else {})}
 
 
 def start_recognition(metrics, tolerance: float = 0.15):
