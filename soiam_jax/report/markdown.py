@@ -93,14 +93,14 @@ def _headline(R: dict, configs: dict) -> list[str]:
                 f"{pct(t['baseline_success'])} |")
         s = e["pooled_spawn"]
         if s["success"]["n"]:
-            add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | — | "
+            add(f"| 1 | spawn → each of the 4 blocks (goal by image) | — | {pct(s['success'])} | {spl_text(s.get('spl'))} | "
                 f"{pct(s['baseline_success'])} |")
     if "exp2" in E:
         a, b = E["exp2"]["after_phase1"]["per_task"][0], E["exp2"]["after_phase2"]["per_task"][0]
         add(f"| 2 | one → two after phase 1 only: path found | {PAPER['exp2_phase1']} | {pct(a['path_found'])} "
             f"(true success {pct(a['success'])}) | — | {pct(a['baseline_success'])} |")
         add(f"| 2 | one → two after phases 1 + 2: true success | {PAPER['exp2_phase2']} | {pct(b['success'])}; "
-            f"path found {pct(b['path_found'])} | — | {pct(b['baseline_success'])} |")
+            f"path found {pct(b['path_found'])} | {spl_text(b.get('spl'))} | {pct(b['baseline_success'])} |")
     if "exp3" in E:
         for cmd, t in zip(E["exp3"]["commands"], E["exp3"]["per_task"]):
             paper = PAPER["exp3"] if "kara" in cmd["command"] else "— (English form, ours)"
