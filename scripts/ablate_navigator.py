@@ -8,7 +8,8 @@ Each seed explores once; every variant of `soiam_jax.report.ablation.VARIANTS` n
 the same memories with the same task keys; the random walk with an oracle stop is the
 baseline of the same tasks. Writes ABLATION.md and ablation.json into --out (default
 results/) and prints the table; with --merge, the protocols already in that ablation.json
-are kept (their seeds and base seed must be this run's). Seeds are keys fold_in(key(--seed), i), as in the sweep.
+are kept (their seeds and base seed must be this run's); a protocol of this run replaces
+all of its earlier rows. Seeds are keys fold_in(key(--seed), i), as in the sweep.
 """
 
 from __future__ import annotations
@@ -47,12 +48,15 @@ def main(argv=None) -> int:
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         saved = _kept(out / "ablation.json", args) if args.merge else {}
-    except (ValueError, OSError) as error:
+        for name in saved.get("rows", {}):
+            protocols.get(name)  # a kept protocol this version does not know fails here, before any run
+    except (ValueError, OSError, KeyError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     device = f"{len(jax.devices())} x {jax.devices()[0].device_kind} ({jax.default_backend()})"
     command = (f"python scripts/ablate_navigator.py --protocol {args.protocol} --seeds {args.seeds}"
-               f"{' --seed ' + str(args.seed) if args.seed else ''}{' --only ' + args.only if args.only else ''}")
+               f"{' --seed ' + str(args.seed) if args.seed else ''}{' --only ' + args.only if args.only else ''}"
+               + "".join(f" --set {s}" for s in args.set) + (" --merge" if args.merge else ""))
     rows, about = saved.get("rows", {}), saved.get("about", {})
     for name, base in bases.items():
         t0 = time.perf_counter()
@@ -77,6 +81,8 @@ def _kept(path: pathlib.Path, args) -> dict:
     if not path.exists():
         return {}
     earlier = json.loads(path.read_text())
+    if "seeds" not in earlier or "seed" not in earlier:
+        raise ValueError(f"--merge: {path} does not say its seeds and base seed")
     if (earlier["seeds"], earlier["seed"]) != (args.seeds, args.seed):
         raise ValueError(f"--merge: {path} holds {earlier['seeds']} seeds from base seed {earlier['seed']}, "
                          f"this run {args.seeds} from {args.seed}")

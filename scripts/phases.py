@@ -35,7 +35,8 @@ def main(argv=None) -> int:
     p.add_argument("--navigators", default=None,
                    help="comma-separated navigators (paper, repeat) run on the same memories (default: the protocol's)")
     p.add_argument("--out", default=None, help="write the per-phase rows as JSON here")
-    args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    argv_used = sys.argv[1:] if argv is None else argv
+    args = p.parse_args(argv_used)
     import jax
     import numpy as np
 
@@ -72,6 +73,7 @@ def main(argv=None) -> int:
             pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
             pathlib.Path(args.out).write_text(json.dumps(dict(
                 protocol=protocol.name, seeds=args.seeds, first=args.first, seed=args.seed, overrides=args.set,
+                quick=args.quick, command=" ".join(["python", "scripts/phases.py"] + list(argv_used)),
                 tasks=list(config.eval.tasks), backend=jax.default_backend(), date=str(datetime.date.today()),
                 navigators=results), indent=1))
     return 0

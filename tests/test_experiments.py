@@ -5,8 +5,8 @@ is also the baseline's walk; Experiment 3's commands parse. (That Experiment 2's
 continues from the first one's memories is checked on the statistical tier's `exp2_tour`
 runs.) The whole pipeline's checks (every task ends
 with a recorded outcome, success is the simulator's ground truth, one compilation serves
-every seed, Exp 3's words name places of the map, the recognition oracle) run on the
-statistical tier's Experiment 4 programs; the same key giving the same result is checked by
+every seed, Exp 3's words name places of the map) run on the statistical tier's Experiment 4
+programs, the recognition oracle in this file's wander program; the same key giving the same result is checked by
 test_learned_features and by test_sweep's killed and resumed sweep. Success against the random-walk
 baseline is asserted in the statistical tier, in the two protocols where it is clearly above
 it (guided training in the Experiment 1 room, the main job's tour, 12 seeds; Experiment 4

@@ -49,9 +49,10 @@ def test_memory_lives_in_the_encoders_space(learned_run):
 
 
 def test_navigation_reads_the_encoders_space(learned_run):
-    """Navigation on learned features traces with the encoder's memories: the goal and start
-    views go through the encoder (`evaluate` on one seed's exploration, traced, not
-    compiled: navigation itself is the raw features' code, tested with them)."""
+    """Navigation on learned features traces with the encoder's memories, its outputs of the
+    right shapes (`evaluate` on one seed's exploration, traced, not compiled: a feature size
+    that does not fit fails here; navigation itself is the raw features' code, run with them
+    in the other tests)."""
     world, _, keys, out = learned_run
     one = jax.tree.map(lambda a: a[0], {k: out[k] for k in ("state", "trace")})
     shapes = jax.eval_shape(lambda k, s, t: experiment.evaluate(world, CONFIG, k, s, t), keys[0], one["state"],

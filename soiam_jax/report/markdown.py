@@ -117,7 +117,8 @@ def _headline(R: dict, configs: dict) -> list[str]:
         if o:
             add(f"| 4 | the same memories, navigating with perfect place recognition (ablation, "
                 f"`perception=oracle`) | — | {pct(o['pooled']['success'])}; path found "
-                f"{pct(o['pooled']['path_found'])} | — | {pct(o['pooled']['baseline_success'])} |")
+                f"{pct(o['pooled']['path_found'])} | {spl_text(o['pooled'].get('spl'))} | "
+                f"{pct(o['pooled']['baseline_success'])} |")
     if "exp1" in T:
         t = T["exp1"]
         if "optimization_level=0" in R["xla_flags"]:
@@ -129,7 +130,8 @@ def _headline(R: dict, configs: dict) -> list[str]:
             f"{t['build_map_s'] / t['seeds'] * 1000:.1f} ms) | | |")
         add(f"| time | shortest path (one plan), per seed{speed_note} | {PAPER['path_s']} | {t['plan_s'] / t['seeds'] * 1000:.2f} ms; "
             f"closed-loop navigation of {t['tasks']} tasks {t['evaluate_s'] / t['seeds']:.2f} s | | |")
-    add("\nSPL is recorded per seed over a whole experiment's tasks only; — where it was not recorded for a row's runs.\n")
+    add("\nSPL: per task and per pooled row where results.json records it (runs since per-task SPL was added), else "
+        "over a whole experiment's tasks (mean [95 % interval] over seeds); — where it was not recorded.\n")
     return L
 
 
@@ -430,19 +432,18 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
     saved = json.loads(ablation_path.read_text()) if ablation_path.exists() else {"rows": {}}
     phased = json.loads(phases_path.read_text()) if phases_path.exists() else None
     L = ["## Headline: the paper's navigator and the repeat navigator\n",
-         "The paper's experiments after a guided exploration, where both navigators navigate the same memories "
-         "with the same task keys; true success k/n with its 95 % Wilson interval over seeds × tasks and SPL. "
-         "Each cell's run is named under the table.\n",
+         "The paper's experiments, and Experiment 1's room, after a guided exploration, where both navigators "
+         "navigate the same memories with the same task keys; true success k/n with its 95 % Wilson interval over "
+         "seeds × tasks and SPL. Each cell's run is named under the table.\n",
          "| experiment | protocol: task | paper | paper's navigator | repeat navigator | random walk |",
          "|---|---|---|---|---|---|"]
     runs = []
     for number, name, task in SIDE_BY_SIDE:
         if name == "exp2_tour":
-            if phased and phased["protocol"] == name:
+            if phased and phased["protocol"] == name and "navigators" in phased:
                 L.extend(_phases_rows(phased))
-                runs.append(f"`{name}`: `python scripts/phases.py --navigators {','.join(phased['navigators'])} "
-                            f"--seeds {phased['seeds']}{' --first ' + str(phased['first']) if phased['first'] else ''}` "
-                            f"on {phased.get('date', '?')} ({phased['backend']})")
+                runs.append(f"`{name}`: `{phased.get('command') or _phases_command(phased)}` on "
+                            f"{phased.get('date', '?')} ({phased['backend']})")
             continue
         rows = saved["rows"].get(name)
         if not rows:
@@ -457,6 +458,14 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
         return L[:1] + ["Not run: no `ablation.json` or `phases.json` beside results.json "
                         "(`python scripts/ablate_navigator.py`, `python scripts/phases.py`).\n"]
     return L + [""] + [f"- {run}" for run in runs] + [""]
+
+
+def _phases_command(phased: dict) -> str:
+    """The phases.py command line of a phases.json that does not record its own."""
+    return (f"python scripts/phases.py --navigators {','.join(phased['navigators'])} --seeds {phased['seeds']}"
+            f"{' --first ' + str(phased['first']) if phased.get('first') else ''}"
+            f"{' --seed ' + str(phased['seed']) if phased.get('seed') else ''}"
+            + "".join(f" --set {o}" for o in phased.get("overrides", [])) + " --out results/phases.json")
 
 
 def _phases_rows(phased: dict) -> list[str]:
