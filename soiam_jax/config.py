@@ -247,8 +247,7 @@ class Config:
         for name, kind in GROUPS.items():
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Config.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
-        docked = self.explore.policy == "guide" and self.explore.guide_dock
-        if self.nav.heading_gate > 0 and not docked:
+        if self.nav.heading_gate > 0 and not self.docked:
             raise ValueError("nav.heading_gate needs legs that share one frame of headings: the guide with "
                              "explore.guide_dock=True (otherwise each leg's headings start at a random heading)")
 
@@ -312,6 +311,12 @@ class Config:
     @property
     def feature_dim(self) -> int:
         return self.memory.feature_dim
+
+    @property
+    def docked(self) -> bool:
+        """Every leg starts at one pose, the dock (the guide with `explore.guide_dock`): the
+        legs' recorded headings share one frame."""
+        return self.explore.policy == "guide" and self.explore.guide_dock
 
     @property
     def num_images(self) -> int:

@@ -397,7 +397,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                                  max_shift=config.nav.max_shift, blur=config.nav.view_blur,
                                  reverse=config.nav.reverse, remove_mean=config.nav.remove_mean,
                                  link_turns=config.nav.link_turns, spots=config.nav.spots,
-                                 docked=config.explore.policy == "guide" and config.explore.guide_dock)
+                                 docked=config.docked)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)

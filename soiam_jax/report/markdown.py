@@ -479,9 +479,9 @@ def _phases_rows(phased: dict) -> list[str]:
         if row is None:
             return "not run"
         k = row["outcomes"].get("no_path", 0) + row["outcomes"].get("lost", 0)
-        value, low, high = wilson_tuple(k, row["runs"])
-        return (f"{k}/{row['runs']} = {100 * value:.1f} % [{100 * low:.1f}, {100 * high:.1f}]; believed reached "
-                f"{row['outcomes'].get('reached', 0)}, true success {row['success']}")
+        refusals = dict(success=k, runs=row["runs"], interval=wilson_tuple(k, row["runs"]))
+        return (f"{_cell(refusals, spl=False)}; believed reached {row['outcomes'].get('reached', 0)}, "
+                f"true success {row['success']}")
 
     def reached(row):
         return "not run" if row is None else _cell(dict(row, interval=(row["rate"], row["low"], row["high"])))
@@ -505,11 +505,7 @@ def _cell(row, spl=True) -> str:
 
 def _variant_text(row) -> str:
     """One ablation row's true success k/n = %, interval and SPL in words; 'not run' if absent."""
-    if row is None:
-        return "not run"
-    value, low, high = row["interval"]
-    return (f"true success {row['success']}/{row['runs']} = {100 * value:.1f} % [{100 * low:.1f}, {100 * high:.1f}], "
-            f"SPL {spl_text(row['spl'])}")
+    return "not run" if row is None else f"true success {_cell(row)}"
 
 
 def _protocol_title(name: str) -> str:
