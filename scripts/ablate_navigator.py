@@ -8,8 +8,10 @@ Each seed explores once; every variant of `soiam_jax.report.ablation.VARIANTS` n
 the same memories with the same task keys; the random walk with an oracle stop is the
 baseline of the same tasks. Writes ABLATION.md and ablation.json into --out (default
 results/) and prints the table; with --merge, the protocols already in that ablation.json
-are kept (their seeds and base seed must be this run's); a protocol of this run replaces
-all of its earlier rows. Seeds are keys fold_in(key(--seed), i), as in the sweep.
+are kept (their seeds and base seed must be this run's), and so are the rows of this run's
+protocols that it does not rerun: rerun rows replace their earlier ones. A merge into a
+protocol refuses a run whose random walk differs from the earlier rows' (then the
+memories or tasks differ: the rows would not compare). Seeds are keys fold_in(key(--seed), i), as in the sweep.
 """
 
 from __future__ import annotations
@@ -47,10 +49,11 @@ def main(argv=None) -> int:
         bases = {name: protocols.get(name).config("full", args.set) for name in args.protocol.split(",")}
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        saved = _kept(out / "ablation.json", args) if args.merge else {}
+        variants = ablation.VARIANTS if not args.only else tuple(ablation.VARIANTS[int(i)] for i in args.only.split(","))
+        saved = _kept(out / "ablation.json", args, variants) if args.merge else {}
         for name in saved.get("rows", {}):
             protocols.get(name)  # a kept protocol this version does not know fails here, before any run
-    except (ValueError, OSError, KeyError) as error:
+    except (ValueError, OSError, KeyError, IndexError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     device = f"{len(jax.devices())} x {jax.devices()[0].device_kind} ({jax.default_backend()})"
@@ -60,12 +63,25 @@ def main(argv=None) -> int:
     rows, about = saved.get("rows", {}), saved.get("about", {})
     for name, base in bases.items():
         t0 = time.perf_counter()
-        variants = ablation.VARIANTS if not args.only else tuple(ablation.VARIANTS[int(i)] for i in args.only.split(","))
-        rows[name] = ablation.run(base, sweep.seed_keys(args.seed, np.arange(args.seeds)), variants)
+        new = ablation.run(base, sweep.seed_keys(args.seed, np.arange(args.seeds)), variants)
         seconds = time.perf_counter() - t0
-        about[name] = (f"{args.seeds} seeds × {len(base.tasks_for(_world(base)))} tasks, {base.explore.moves} "
-                       f"exploration moves ({base.explore.policy}), {base.nav.moves} moves a task; `{command}` on "
-                       f"{datetime.date.today()} ({device}), {seconds:.0f} s including compilation.")
+        made = (f"{args.seeds} seeds × {len(base.tasks_for(_world(base)))} tasks, {base.explore.moves} "
+                f"exploration moves ({base.explore.policy}), {base.nav.moves} moves a task; `{command}` on "
+                f"{datetime.date.today()} ({device}), {seconds:.0f} s including compilation.")
+        if rows.get(name):  # rows of this protocol kept from an earlier run
+            earlier = {r["variant"]: r for r in rows[name]}.get(ablation.RANDOM_WALK)
+            if earlier is not None and (earlier["success"], earlier["runs"]) != (new[-1]["success"], new[-1]["runs"]):
+                aside = out / f"ablation.{name}.unmerged.json"
+                aside.write_text(json.dumps(new, indent=1, default=str))
+                print(f"error: {name}: the random walk reached {new[-1]['success']}/{new[-1]['runs']} against "
+                      f"{earlier['success']}/{earlier['runs']} in the earlier rows: other memories or tasks, not "
+                      f"merged; this run's rows are in {aside}", file=sys.stderr)
+                return 1
+            kept = [r for r in rows[name] if r["variant"] != ablation.RANDOM_WALK]
+            rows[name] = ablation.ordered(kept + new)
+            about[name] = f"{about[name]} Rows {', '.join(v.strip() for v, _ in variants)}: {made}"
+        else:
+            rows[name], about[name] = new, made
         print(f"{name}: {seconds:.0f} s\n{ablation.markdown(rows[name])}\n", flush=True)
         # after every protocol: nothing lost if stopped
         (out / "ABLATION.md").write_text(_markdown(rows, about))
@@ -75,9 +91,10 @@ def main(argv=None) -> int:
     return 0
 
 
-def _kept(path: pathlib.Path, args) -> dict:
+def _kept(path: pathlib.Path, args, variants=()) -> dict:
     """The rows of an earlier ablation.json to keep beside this run's (--merge): only from the
-    same seeds and base seed, so that every protocol's rows share their keys."""
+    same seeds and base seed, so that every protocol's rows share their keys; of this run's
+    protocols, the rows of `variants` (those it reruns) are dropped."""
     if not path.exists():
         return {}
     earlier = json.loads(path.read_text())
@@ -86,10 +103,11 @@ def _kept(path: pathlib.Path, args) -> dict:
     if (earlier["seeds"], earlier["seed"]) != (args.seeds, args.seed):
         raise ValueError(f"--merge: {path} holds {earlier['seeds']} seeds from base seed {earlier['seed']}, "
                          f"this run {args.seeds} from {args.seed}")
-    kept = [name for name in earlier["rows"] if name not in args.protocol.split(",")]
+    rerun = {name for name, _ in variants}
     about = earlier.get("about", {})
-    return dict(rows={name: earlier["rows"][name] for name in kept},
-                about={name: about.get(name, f"an earlier run on {earlier['device']}") for name in kept})
+    rows = {name: [r for r in table if r["variant"] not in rerun] if name in args.protocol.split(",") else table
+            for name, table in earlier["rows"].items()}
+    return dict(rows=rows, about={name: about.get(name, f"an earlier run on {earlier['device']}") for name in rows})
 
 
 def _markdown(rows: dict, about: dict) -> str:

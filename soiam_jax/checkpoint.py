@@ -10,8 +10,9 @@ A run directory holds
                                  written once the step is committed
 
 A chunk's tree is {"state": LearnerState, "map": graph.Map, "seeds": int32 [S],
-"keys": uint32 [S, K] (jax.random.key_data), optional "encoder": dict of arrays}, every
-array batched over the chunk's S seeds (a shared encoder, whose arrays are not all of
+"keys": uint32 [S, K] (jax.random.key_data), optional "trace": experiment.Trace (the
+exploration's views, moves and true poses: the repeat navigator's view map is built from
+it), optional "encoder": dict of arrays}, every array batched over the chunk's S seeds (a shared encoder, whose arrays are not all of
 leading size S, is kept unbatched). Dataclasses are written as nested dicts keyed by
 field name (`to_tree`) and rebuilt from templates sized by config.json (`from_tree`):
 nothing is pickled.
@@ -48,7 +49,12 @@ CONFIG_FILE = "config.json"
 CHECKPOINTS = "checkpoints"
 MANIFESTS = "manifests"
 _TMP_MARK = ".orbax-checkpoint-tmp"  # orbax's temporary step directories: <step>.orbax-checkpoint-tmp-<ns>
-_TREE_KEYS = ("state", "map", "seeds", "keys", "encoder")
+_TREE_KEYS = ("state", "map", "seeds", "keys", "trace", "encoder")
+# The arrays of an experiment.Trace that a checkpoint keeps (its encoder is saved apart), and
+# the axes that every seed's arrays share: N images, T moves.
+TRACE_FIELDS = {"poses": ("N", 3), "centre": ("N", None), "move_from": ("T",), "actions": ("T", 2),
+                "windows": ("N", None), "strips": ("N", None, None)}
+_TRACE_DTYPES = {"move_from": np.int32}
 
 
 class CheckpointError(ValueError):
@@ -387,6 +393,8 @@ def _pack(tree: dict, config: experiment.Config, encoder_batched: bool | None):
     _check_shapes(map_t, the_map, s, "map", ValueError)
 
     arrays = dict(state=state, map=the_map, seeds=seeds.astype(np.int32), keys=keys)
+    if tree.get("trace") is not None:
+        arrays["trace"] = _pack_trace(tree["trace"], s)
     encoder = tree.get("encoder")
     has_encoder = encoder is not None
     if has_encoder:
@@ -405,6 +413,7 @@ def _pack(tree: dict, config: experiment.Config, encoder_batched: bool | None):
         chunk=None,  # set by save_chunk
         seeds=[int(x) for x in seeds],
         prng_impl=impl,
+        has_trace="trace" in arrays,
         has_encoder=has_encoder,
         encoder_batched=bool(encoder_batched) if has_encoder else False,
         encoder_empty=has_encoder and not arrays.get("encoder"),
@@ -414,12 +423,37 @@ def _pack(tree: dict, config: experiment.Config, encoder_batched: bool | None):
     return arrays, meta
 
 
+def _pack_trace(trace, batch: int) -> dict:
+    """A chunk's exploration trace as a dict of NumPy arrays [S, ...], checked against the
+    axes every seed's trace shares (`TRACE_FIELDS`); the encoder is not kept here."""
+    if not isinstance(trace, experiment.Trace):
+        raise TypeError(f"tree['trace'] must be an experiment.Trace, got {type(trace).__name__}")
+    arrays = {name: np.asarray(jax.device_get(getattr(trace, name))) for name in TRACE_FIELDS}
+    sizes = {}
+    for name, axes in TRACE_FIELDS.items():
+        a = arrays[name]
+        want = np.dtype(_TRACE_DTYPES.get(name, np.float32))
+        if a.ndim != len(axes) + 1 or a.shape[0] != batch or a.dtype != want:
+            raise ValueError(f"tree['trace'].{name} must be {want} [{batch}, {', '.join(str(x or '?') for x in axes)}] "
+                             f"(batched over the chunk's seeds), got {a.dtype} {a.shape}")
+        for axis, size in zip(axes, a.shape[1:]):
+            if isinstance(axis, int) and size != axis:
+                raise ValueError(f"tree['trace'].{name} has shape {a.shape}, expected size {axis} on that axis")
+            if isinstance(axis, str) and sizes.setdefault(axis, size) != size:
+                raise ValueError(f"tree['trace'].{name} has {size} {'images' if axis == 'N' else 'moves'}, "
+                                 f"the trace's other arrays {sizes[axis]}")
+    if arrays["move_from"].size and (arrays["move_from"].min() < 0 or arrays["move_from"].max() >= sizes["N"]):
+        raise ValueError(f"tree['trace'].move_from indexes images outside 0..{sizes['N'] - 1}")
+    return arrays
+
+
 def save_chunk(run_dir, chunk: int, tree: dict, *, encoder_batched: bool | None = None,
                overwrite: bool = False) -> None:
     """Save one chunk of seeds as orbax step `chunk` of `run_dir/checkpoints/`, synchronously.
 
     `tree` = {"state": LearnerState [S, ...], "map": graph.Map [S, ...], "seeds": int [S],
-    "keys": uint32 [S, K] (or typed PRNG keys), optional "encoder": dict of arrays}. The
+    "keys": uint32 [S, K] (or typed PRNG keys), optional "trace": experiment.Trace [S, ...]
+    (its encoder is not saved with it), optional "encoder": dict of arrays}. The
     shapes must match the run's config.json (written first by `write_config`). The encoder
     is taken as per-seed when every array has leading size S, else as shared; pass
     `encoder_batched` to say which. A seed already saved in another chunk, or a chunk
@@ -514,6 +548,14 @@ def _restore(run: Path, config: experiment.Config, chunk: int) -> tuple[dict, di
             raise CheckpointError(f"chunk {chunk} checkpoint {step_dir}: {error}") from None
         raise CheckpointError(f"chunk {chunk} checkpoint {step_dir} does not match {run / CONFIG_FILE}: "
                               f"{error}") from None
+    if meta.get("has_trace"):
+        try:
+            trace = {name: np.asarray(arrays["trace"][name]) for name in TRACE_FIELDS}
+            _pack_trace(experiment.Trace(**trace), s)
+        except (KeyError, TypeError, ValueError) as error:
+            raise CheckpointError(f"chunk {chunk} checkpoint {step_dir}: its trace is not a saved "
+                                  f"experiment.Trace ({error})") from None
+        out["trace"] = experiment.Trace(**{name: jnp.asarray(a) for name, a in trace.items()})
     if meta.get("has_encoder"):
         out["encoder"] = {} if meta.get("encoder_empty") else jax.tree.map(jnp.asarray, arrays["encoder"])
     return out, meta
@@ -521,7 +563,8 @@ def _restore(run: Path, config: experiment.Config, chunk: int) -> tuple[dict, di
 
 def restore_chunk(run_dir, chunk: int) -> dict:
     """One saved chunk, as saved: {"state": LearnerState, "map": graph.Map, "seeds",
-    "keys", and "encoder" if one was saved}, all JAX arrays batched over the seeds.
+    "keys", and "trace" (experiment.Trace, no encoder) and "encoder" if they were saved},
+    all JAX arrays batched over the seeds.
     A chunk not completed is a ValueError; a damaged one a CheckpointError."""
     run = _run_path(run_dir)
     return _restore(run, read_config(run), chunk)[0]
@@ -539,8 +582,11 @@ def saved_seeds(run_dir) -> dict[int, list[int]]:
 
 def load(run_dir, seed: int) -> dict:
     """One seed's memories, unbatched JAX arrays: {"state": LearnerState, "map": graph.Map,
-    "config": Config, "key": its PRNG key, "encoder": dict of arrays or None}. A seed that
-    is in no completed chunk is a ValueError listing the saved seeds."""
+    "config": Config, "key": its PRNG key, "encoder": dict of arrays or None, "trace": the
+    exploration's experiment.Trace with that encoder, or None where the chunk has none}.
+    `experiment.evaluate(world, config, key, state, trace)` navigates with these memories,
+    with either navigator. A seed that is in no completed chunk is a ValueError listing the
+    saved seeds."""
     run = _run_path(run_dir)
     config = read_config(run)
     seed = int(seed)
@@ -570,6 +616,9 @@ def load(run_dir, seed: int) -> dict:
     encoder = tree.get("encoder")
     if encoder is not None and meta.get("encoder_batched"):
         encoder = pick(encoder)
+    trace = tree.get("trace")
+    if trace is not None:
+        trace = dataclasses.replace(pick(trace), encoder=encoder)
     return dict(state=pick(tree["state"]), map=pick(tree["map"]), config=config,
                 key=jax.random.wrap_key_data(tree["keys"][i], impl=meta.get("prng_impl")),
-                encoder=encoder)
+                encoder=encoder, trace=trace)

@@ -184,10 +184,11 @@ def _cluster_positions(state, trace, unit: str) -> dict:
 
 def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_seed: int) -> None:
     """Checkpoint one chunk: the seeds' memories and maps (`host`: the run's outputs as
-    NumPy, batched over `ids`), their keys and, with `memory.features="learned"`, each seed's own
-    encoder."""
+    NumPy, batched over `ids`), their keys, their explorations' traces (the repeat
+    navigator's views) and, with `memory.features="learned"`, each seed's own encoder."""
     tree = {"state": host["state"], "map": host["map"], "seeds": np.asarray(ids, np.int32),
-            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))}
+            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids))),
+            "trace": dataclasses.replace(host["trace"], encoder=None)}
     learned = host.get("encoder") is not None
     if learned:
         tree["encoder"] = host["encoder"]
@@ -239,14 +240,14 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
         seconds = time.perf_counter() - t0
         timing["run_s"] += seconds
         real = len(ids)
-        host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map", "encoder")})
+        host = jax.tree.map(lambda a: np.asarray(a)[:real], {k: result[k] for k in ("metrics", "state", "map", "trace", "encoder")})
         rows = seed_rows(host["metrics"], ids, seconds / real)
         _atomic_json(out / "chunks" / f"{index:05d}.json", {"chunk": index, "seeds": ids.tolist(), "rows": rows,
                                                              "per_task": task_values(host["metrics"]),
                                                              "seconds": seconds})
         save_chunk(out, index, host, ids, base_seed)
         if example is None:
-            trace = jax.tree.map(lambda a: np.asarray(a)[0], result["trace"])
+            trace = jax.tree.map(lambda a: a[0], host["trace"])
             state0 = jax.tree.map(lambda a: a[0], host["state"])
             example = {"map": jax.tree.map(lambda a: a[0], host["map"]), "seed": int(ids[0]),
                        "positions": _cluster_positions(state0, trace, config.memory.place_unit)}

@@ -123,7 +123,7 @@ def test_round_trip_exact(saved_run, learned):
 def test_load_one_seed_plans_and_keeps_learning(saved_run, learned):
     i = 4  # seed 14, the second of chunk 1
     out = ck.load(saved_run, int(SEEDS[i]))
-    assert set(out) == {"state", "map", "config", "key", "encoder"}
+    assert set(out) == {"state", "map", "config", "key", "encoder", "trace"}
     assert out["config"] == CONFIG
     _assert_same(out["state"], jax.tree.map(lambda a: a[i], learned["state"]))
     _assert_same(out["map"], jax.tree.map(lambda a: a[i], learned["map"]))
@@ -302,6 +302,42 @@ def test_encoder_round_trip(tmp_path, learned):
     _assert_same(ck.restore_chunk(run, 1)["encoder"], per_seed)
     _assert_same(ck.load(run, 11)["encoder"], shared)  # shared: the same for every seed
     _assert_same(ck.load(run, 15)["encoder"], jax.tree.map(lambda a: a[2], per_seed))
+
+
+def _trace(batch: int, seed=0, images=7, moves=6) -> experiment.Trace:
+    """A made-up exploration trace batched over `batch` seeds: the shapes of a real one."""
+    rng = np.random.default_rng(seed)
+    f = lambda *shape: jnp.asarray(rng.normal(size=(batch, *shape)), jnp.float32)
+    return experiment.Trace(poses=f(images, 3), centre=f(images, DIM), actions=f(moves, 2), windows=f(images, 576),
+                            move_from=jnp.asarray(rng.integers(0, images, (batch, moves)), jnp.int32),
+                            strips=f(images, 24, 40))
+
+
+def test_trace_round_trip(tmp_path, learned):
+    """The exploration's trace (the repeat navigator's views) comes back exactly, per seed with
+    the chunk's encoder; a chunk saved without one loads with trace None."""
+    run = tmp_path / "run"
+    ck.write_config(run, CONFIG, {})
+    trace = _trace(3, seed=4)
+    per_seed = _encoder(3, seed=5)
+    ck.save_chunk(run, 1, dict(_chunk(learned, 1, encoder=per_seed), trace=trace))
+    ck.save_chunk(run, 0, _chunk(learned, 0))
+    _assert_same(ck.restore_chunk(run, 1)["trace"], trace)
+    assert "trace" not in ck.restore_chunk(run, 0) and ck.load(run, 10)["trace"] is None
+    one = ck.load(run, 14)["trace"]
+    _assert_same(one, dataclasses.replace(jax.tree.map(lambda a: a[1], trace),
+                                          encoder=jax.tree.map(lambda a: a[1], per_seed)))
+
+    bad = dict(_chunk(learned, 0), seeds=learned["seeds"][:3] + 50)
+    with pytest.raises(ValueError, match=r"trace'\]\.strips has 6 images, the trace's other arrays 7"):
+        ck.save_chunk(run, 5, dict(bad, trace=dataclasses.replace(trace, strips=trace.strips[:, :6])))
+    with pytest.raises(ValueError, match=r"trace'\]\.move_from must be int32"):
+        ck.save_chunk(run, 5, dict(bad, trace=dataclasses.replace(trace, move_from=trace.move_from.astype(jnp.float32))))
+    with pytest.raises(ValueError, match="move_from indexes images outside 0..6"):
+        ck.save_chunk(run, 5, dict(bad, trace=dataclasses.replace(trace, move_from=trace.move_from + 7)))
+    with pytest.raises(TypeError, match="must be an experiment.Trace"):
+        ck.save_chunk(run, 5, dict(bad, trace={"poses": trace.poses}))
+    assert ck.completed_chunks(run) == [0, 1]
 
 
 def test_save_rejects_mistakes(run_copy, learned):

@@ -93,6 +93,15 @@ def test_load_checkpoint(tiny_sweep, kernel):
     assert found["place_clusters"] == row["place_clusters"]
     assert found["tasks"] == len(results["tasks"])  # spawn to every place
     assert 0 <= found["moves"] <= results["config"]["nav"]["moves"]
+    # Navigating again from the checkpoint (its trace: the repeat navigator's views), with the
+    # sweep's evaluation key, ends as the sweep measured.
+    assert found["navigator"] == results["config"]["nav"]["navigator"] == "repeat"
+    assert found["successes"] == row["successes"] and found["baseline_successes"] == row["baseline_successes"]
+    assert {k: v for k, v in found["outcomes"].items() if k != "running"} == {
+        k: row[k] for k in ("reached", "no_path", "lost", "out_of_moves")}
+    assert found["mean_moves"] == pytest.approx(row["moves"])
+    assert found["goal_coverage"] == pytest.approx(row["goal_coverage"], abs=1e-6)
+    assert found["recall_at_1"] == pytest.approx(row["recall_at_1"])
     assert images(nb) >= 4  # map + associations, prototypes, trajectory, camera images
 
 

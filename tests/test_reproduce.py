@@ -172,19 +172,76 @@ def test_task_rows_carry_their_spl():
     assert "spl" not in report_stats.task_table(m, ("a>b", "c>d"))[0] and "spl" not in report_stats.pooled(m)
 
 
-def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys):
+def _row(variant, success, runs=8):
+    return _ablation_row(variant, success, runs, [success / runs, 0.0, 1.0], 0.5, [0, success, 0, 0, runs - success])
+
+
+def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys, monkeypatch):
     """`ablate_navigator.py --merge` keeps the other protocols of an ablation.json, with how
-    each was made, and refuses one of other seeds before running anything."""
+    each was made, and the rows of a rerun protocol that this run does not rerun; it refuses
+    one of other seeds before running anything, and rows whose random walk differs (other
+    memories or tasks) after running, keeping them aside."""
+    from soiam_jax.report import ablation
+
     spec = importlib.util.spec_from_file_location("ablate_script", SCRIPT.parent / "ablate_navigator.py")
     ablate = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ablate)
-    (tmp_path / "ablation.json").write_text(json.dumps({"seeds": 32, "seed": 0, "device": "1 x cpu (cpu)",
-                                                         "about": {"exp4": "32 seeds, earlier"},
-                                                         "rows": {"exp4": ["e"], "tour": ["t"]}}))
-    args = ablate.argparse.Namespace(seeds=32, seed=0, protocol="tour")
-    assert ablate._kept(tmp_path / "ablation.json", args) == {"rows": {"exp4": ["e"]}, "about": {"exp4": "32 seeds, earlier"}}
+    paper, whole, bare = ablation.VARIANTS[0][0], ablation.VARIANTS[2][0], ablation.VARIANTS[15][0]
+    exp4 = [_row(paper, 1)]
+    earlier_tour = [_row(paper, 2), _row(whole, 7), _row(ablation.RANDOM_WALK, 1)]
+    (tmp_path / "ablation.json").write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)",
+                                                         "about": {"exp4": "2 seeds, earlier", "tour": "tour, earlier"},
+                                                         "rows": {"exp4": exp4, "tour": earlier_tour}}))
+    args = ablate.argparse.Namespace(seeds=2, seed=0, protocol="tour")
+    kept = ablate._kept(tmp_path / "ablation.json", args, (ablation.VARIANTS[2],))
+    assert kept["rows"] == {"exp4": exp4, "tour": [earlier_tour[0], earlier_tour[2]]}
+    assert kept["about"] == {"exp4": "2 seeds, earlier", "tour": "tour, earlier"}
     assert ablate.main(["--protocol", "tour", "--seeds", "16", "--merge", "--out", str(tmp_path)]) == 2
-    assert "holds 32 seeds from base seed 0, this run 16 from 0" in capsys.readouterr().err
+    assert "holds 2 seeds from base seed 0, this run 16 from 0" in capsys.readouterr().err
+    assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "999", "--out", str(tmp_path)]) == 2
+
+    # The bare navigator and the whole one rerun: the paper's row is kept, the rest replaced, in table order.
+    monkeypatch.setattr(ablation, "run", lambda base, keys, variants: [_row(name, 5) for name, _ in variants]
+                        + [_row(ablation.RANDOM_WALK, 1)])
+    assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "15,2", "--merge", "--out", str(tmp_path)]) == 0
+    saved = json.loads((tmp_path / "ablation.json").read_text())
+    assert [(r["variant"], r["success"]) for r in saved["rows"]["tour"]] == [
+        (paper, 2), (whole, 5), (bare, 5), (ablation.RANDOM_WALK, 1)]
+    assert saved["rows"]["exp4"] == exp4 and saved["about"]["tour"].startswith("tour, earlier Rows ")
+    table = (tmp_path / "ABLATION.md").read_text()
+    assert "| + shift matching alone" not in table
+    assert table.index("| paper navigator |") < table.index("| repeat navigator (all pieces) |") < table.index(
+        "| repeat navigator, no pieces") < table.index("| random walk")
+
+    # A random walk unlike the earlier rows': nothing merged, this run's rows kept aside.
+    before = (tmp_path / "ablation.json").read_text()
+    monkeypatch.setattr(ablation, "run", lambda base, keys, variants: [_row(name, 5) for name, _ in variants]
+                        + [_row(ablation.RANDOM_WALK, 3)])
+    assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "16", "--merge", "--out", str(tmp_path)]) == 1
+    assert "random walk reached 3/8 against 1/8" in capsys.readouterr().err
+    assert (tmp_path / "ablation.json").read_text() == before
+    assert json.loads((tmp_path / "ablation.tour.unmerged.json").read_text())[0]["variant"] == ablation.VARIANTS[16][0]
+
+
+def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
+    """Rows in any order come out in table order: the paper's, the whole navigator and its
+    pieces off, the perturbed runs, the bare navigator and its pieces alone, the random walk."""
+    from soiam_jax.report import ablation
+
+    names = [name for name, _ in ablation.VARIANTS] + [ablation.RANDOM_WALK]
+    shuffled = [_row(name, 1) for name in reversed(names)]
+    order = [r["variant"] for r in ablation.ordered(shuffled)]
+    assert order[0].startswith("paper navigator") and order[-1] == ablation.RANDOM_WALK
+    sections = [ablation._section(name) for name in order]
+    assert sections == sorted(sections)
+    assert order.index("repeat navigator (all pieces)") < order.index("  without tracking the expected view")
+    table = ablation.markdown(shuffled)
+    assert "| + shift matching alone (on the bare navigator) |" in table
+    assert "| without heading correction (piece off/on) |" in table
+    bare = dict(ablation.VARIANTS)[ablation.VARIANTS[15][0]]
+    for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
+        changed = {k for k in settings if settings[k] != bare.get(k)}
+        assert 1 <= len(changed) <= 2 and "nav.navigator" not in changed, name
 
 
 def test_the_headline_says_not_run_for_a_navigator_missing_from_phases_json(tmp_path):

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
 
 from conftest import SWEEP, TINY, TINY_SEEDS, sweep_env
@@ -107,6 +108,12 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
     loaded = checkpoint.load(killed, seed=3)
     again = checkpoint.load(tiny_sweep, seed=3)
     assert int(loaded["state"].places.alive.sum()) == int(again["state"].places.alive.sum())
+    # The exploration's trace is saved too (the repeat navigator's views): the same run's on
+    # both, and its first view is taken at the tour's start, the arena's centre (ground truth).
+    for name in ("poses", "move_from", "actions", "strips"):
+        np.testing.assert_array_equal(getattr(loaded["trace"], name), getattr(again["trace"], name), err_msg=name)
+    assert loaded["trace"].strips.shape[1:] == (24, 40) and loaded["trace"].encoder is None
+    np.testing.assert_allclose(np.asarray(loaded["trace"].poses[0, :2]), [0.0, 0.0], atol=0.03)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -4,6 +4,12 @@ Every variant is a set of `nav` overrides on a protocol's config; all of them na
 same memories with the same task keys (`experiment.run_navigators`), so differences are
 the navigators'. The random walk with an oracle stop is the paper navigator's baseline of
 the same tasks. Rates are pooled over seeds × tasks with Wilson intervals.
+
+Two views of the repeat navigator's pieces: each piece switched off in turn from the whole
+navigator (rows "without ..."), and each piece switched on alone over the bare navigator
+(`BARE`: nearest view by the paper's window, its recorded move replayed, a new plan at every
+move; rows "+ ... alone"). `VARIANTS` only grows at its end: its row numbers are what
+`scripts/ablate_navigator.py --only` records.
 """
 
 from __future__ import annotations
@@ -29,6 +35,47 @@ VARIANTS = (
     ("repeat navigator, brightness +0.15 while navigating", {"nav.navigator": "repeat", "nav.brightness": 0.15}),
 )
 
+# The bare repeat navigator: every piece off. Nearest view by the paper's 24-column window,
+# its recorded move replayed open loop, a new plan from the nearest view at every move.
+BARE = {"nav.navigator": "repeat", "nav.max_shift": 0, "nav.correct_heading": False, "nav.candidate_ratio": 1.0,
+        "nav.track_ratio": 0.0, "nav.view_blur": 0.0, "nav.remove_mean": False, "nav.spots": False,
+        "nav.repeat_penalty": 0.0, "nav.links": False}
+_ALONE = "  + "
+
+VARIANTS += (
+    ("  without tracking the expected view", {"nav.navigator": "repeat", "nav.track_ratio": 0.0}),
+    ("  without the cost of a failed move", {"nav.navigator": "repeat", "nav.repeat_penalty": 0.0}),
+    ("repeat navigator, no pieces (nearest view, its recorded move, replan)", BARE),
+    (f"{_ALONE}shift matching alone", {**BARE, "nav.max_shift": 8}),
+    (f"{_ALONE}shift matching and heading correction", {**BARE, "nav.max_shift": 8, "nav.correct_heading": True}),
+    (f"{_ALONE}candidates alone", {**BARE, "nav.candidate_ratio": 1.25}),
+    (f"{_ALONE}tracking the expected view alone", {**BARE, "nav.track_ratio": 0.5}),
+    (f"{_ALONE}smoothing alone", {**BARE, "nav.view_blur": 0.5}),
+    (f"{_ALONE}mean removal alone", {**BARE, "nav.remove_mean": True}),
+    (f"{_ALONE}spots alone", {**BARE, "nav.spots": True}),
+    (f"{_ALONE}the cost of a failed move alone", {**BARE, "nav.repeat_penalty": 3.0}),
+    (f"{_ALONE}loop-closure links alone", {**BARE, "nav.links": True}),
+)
+RANDOM_WALK = "random walk, oracle stop"
+
+
+def _section(name: str) -> int:
+    """Where a row goes in a table: the paper's navigator, the whole repeat navigator and its
+    pieces off, the perturbed runs, the bare navigator and its pieces alone, the random walk."""
+    if name.startswith("paper navigator"):
+        return 0
+    if name == "repeat navigator (all pieces)" or (name.startswith("  ") and not name.startswith(_ALONE)):
+        return 1
+    if name.startswith("repeat navigator, no pieces") or name.startswith(_ALONE):
+        return 3
+    return 4 if name == RANDOM_WALK else 2
+
+
+def ordered(rows: list[dict]) -> list[dict]:
+    """Rows in table order (`_section`), each section in `VARIANTS` order."""
+    index = {name: i for i, (name, _) in enumerate(VARIANTS)}
+    return sorted(rows, key=lambda r: (_section(r["variant"]), index.get(r["variant"], len(index))))
+
 
 def configs(base: experiment.Config, variants=VARIANTS) -> tuple:
     return tuple(base.replace(settings) for _, settings in variants)
@@ -50,7 +97,7 @@ def run(base: experiment.Config, keys: jax.Array, variants=VARIANTS) -> list[dic
                          spl=float(np.mean(m["spl"])), moves=float(np.mean(m["moves"])),
                          outcomes=np.bincount(np.asarray(m["outcome"]).ravel(), minlength=5).tolist()))
     base_success = np.asarray(outs[0]["baseline_success"])
-    rows.append(dict(variant="random walk, oracle stop", settings={}, success=int(base_success.sum()),
+    rows.append(dict(variant=RANDOM_WALK, settings={}, success=int(base_success.sum()),
                      runs=int(base_success.size), interval=stats.wilson(int(base_success.sum()), int(base_success.size)),
                      spl=float("nan"), moves=float("nan"), outcomes=[]))
     return rows
@@ -59,12 +106,14 @@ def run(base: experiment.Config, keys: jax.Array, variants=VARIANTS) -> list[dic
 def markdown(rows: list[dict]) -> str:
     lines = ["| navigator | true success | 95 % interval | SPL | moves | outcomes (reached / no path / lost / out of moves) |",
              "|---|---|---|---|---|---|"]
-    for r in rows:
+    for r in ordered(rows):
         value, low, high = r["interval"]
         outcomes = " / ".join(str(n) for n in r["outcomes"][1:]) if r["outcomes"] else "—"
         spl = "—" if np.isnan(r["spl"]) else f"{r['spl']:.2f}"
         moves = "—" if np.isnan(r["moves"]) else f"{r['moves']:.1f}"
-        lines.append(f"| {r['variant'].strip()}{' (piece off/on)' if r['variant'].startswith('  ') else ''} | "
+        name = r["variant"]
+        note = " (on the bare navigator)" if name.startswith(_ALONE) else " (piece off/on)" if name.startswith("  ") else ""
+        lines.append(f"| {name.strip()}{note} | "
                      f"{r['success']}/{r['runs']} = {100 * value:.1f} % | [{100 * low:.1f}, {100 * high:.1f}] | "
                      f"{spl} | {moves} | {outcomes} |")
     return "\n".join(lines)
