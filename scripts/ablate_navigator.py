@@ -50,6 +50,8 @@ def main(argv=None) -> int:
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         variants = ablation.VARIANTS if not args.only else tuple(ablation.VARIANTS[int(i)] for i in args.only.split(","))
+        for base in bases.values():
+            ablation.configs(base, variants)  # a variant that is no valid config fails here, before any run
         saved = _kept(out / "ablation.json", args, variants) if args.merge else {}
         for name in saved.get("rows", {}):
             protocols.get(name)  # a kept protocol this version does not know fails here, before any run

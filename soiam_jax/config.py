@@ -149,7 +149,7 @@ class NavConfig:
     max_shift: int = 8  # views match over horizontal shifts of up to this many pixels (0: the paper's window)
     correct_heading: bool = True  # turn by the matched shift before replaying a recorded move
     candidate_ratio: float = 1.25  # views within this factor of the best distance are possible places
-    track_ratio: float = 0.5  # keep to the expected view while its distance is below this × the map's scale
+    track_ratio: float = 0.5  # keep to the expected view while its distance is below this × the map's scale (0: only while it is a candidate)
     links: bool = False  # loop-closure links between views that match after alignment
     link_turns: bool = True  # a link's neighbouring views must match at the shift the recorded turns predict
     view_blur: float = 0.5  # Gaussian smoothing (std, pixels) of views before matching (sub-pixel tolerance)
@@ -170,8 +170,8 @@ class NavConfig:
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
-                          positive=("sigma", "candidate_ratio", "track_ratio", "recognise", "goal_accept"),
-                          non_negative=("failure_penalty", "repeat_penalty", "view_blur", "heading_gate"))
+                          positive=("sigma", "candidate_ratio", "recognise", "goal_accept"),
+                          non_negative=("failure_penalty", "repeat_penalty", "view_blur", "heading_gate", "track_ratio"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

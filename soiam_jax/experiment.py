@@ -345,6 +345,15 @@ def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: 
     return jnp.where(goal_is_train[:, None], train, by_place)
 
 
+def build_view_map(config: Config, trace: Trace) -> viewmap.ViewMap:
+    """The repeat navigator's view map of an exploration under `config.nav` (its pieces:
+    shift matching, smoothing, mean removal, spots, links, reverse moves; `config.docked`)."""
+    nav = config.nav
+    return viewmap.build(trace.strips, trace.move_from, trace.actions, links=nav.links, max_shift=nav.max_shift,
+                         blur=nav.view_blur, reverse=nav.reverse, remove_mean=nav.remove_mean,
+                         link_turns=nav.link_turns, spots=nav.spots, docked=config.docked)
+
+
 def baseline_for(world: env.World, config: Config, target: Array) -> navigators.RandomWalkBaseline:
     """The random-walk baseline of a task to `target` (x, y): exploration's walk
     (`explore.walk`) with the navigator's move budget and the oracle stop at the success radius."""
@@ -393,11 +402,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, named)
     view_map = None
     if config.nav.navigator == "repeat":
-        view_map = viewmap.build(trace.strips, trace.move_from, trace.actions, links=config.nav.links,
-                                 max_shift=config.nav.max_shift, blur=config.nav.view_blur,
-                                 reverse=config.nav.reverse, remove_mean=config.nav.remove_mean,
-                                 link_turns=config.nav.link_turns, spots=config.nav.spots,
-                                 docked=config.docked)
+        view_map = build_view_map(config, trace)
         goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)

@@ -238,6 +238,8 @@ def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
     table = ablation.markdown(shuffled)
     assert "| + shift matching alone (on the bare navigator) |" in table
     assert "| without heading correction (piece off/on) |" in table
+    for name in ("exp4", "tour"):  # every row is a valid config of the protocols it runs on
+        assert len(ablation.configs(protocols.get(name).config("full", []))) == len(ablation.VARIANTS)
     bare = dict(ablation.VARIANTS)[ablation.VARIANTS[15][0]]
     for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
         changed = {k for k in settings if settings[k] != bare.get(k)}
