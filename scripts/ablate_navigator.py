@@ -10,8 +10,11 @@ baseline of the same tasks. Writes ABLATION.md and ablation.json into --out (def
 results/) and prints the table; with --merge, the protocols already in that ablation.json
 are kept (their seeds and base seed must be this run's), and so are the rows of this run's
 protocols that it does not rerun: rerun rows replace their earlier ones. A merge into a
-protocol refuses a run whose random walk differs from the earlier rows' (then the
-memories or tasks differ: the rows would not compare). Seeds are keys fold_in(key(--seed), i), as in the sweep.
+protocol refuses a run whose memories differ from the kept rows' (each row records every
+seed's place nodes, clusters, associations and map edges; rows written before that are
+compared by their random walk, which checks the tasks but not the memories): such rows
+would not compare, so they are written beside it instead. Seeds are keys
+fold_in(key(--seed), i), as in the sweep.
 """
 
 from __future__ import annotations
@@ -49,10 +52,10 @@ def main(argv=None) -> int:
         bases = {name: protocols.get(name).config("full", args.set) for name in args.protocol.split(",")}
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        variants = ablation.VARIANTS if not args.only else tuple(ablation.VARIANTS[int(i)] for i in args.only.split(","))
+        variants = ablation.VARIANTS if not args.only else _pick(args.only)
         for base in bases.values():
             ablation.configs(base, variants)  # a variant that is no valid config fails here, before any run
-        saved = _kept(out / "ablation.json", args, variants) if args.merge else {}
+        saved = _kept(out / "ablation.json", args) if args.merge else {}
         for name in saved.get("rows", {}):
             protocols.get(name)  # a kept protocol this version does not know fails here, before any run
     except (ValueError, OSError, KeyError, IndexError) as error:
@@ -70,16 +73,15 @@ def main(argv=None) -> int:
         made = (f"{args.seeds} seeds × {len(base.tasks_for(_world(base)))} tasks, {base.explore.moves} "
                 f"exploration moves ({base.explore.policy}), {base.nav.moves} moves a task; `{command}` on "
                 f"{datetime.date.today()} ({device}), {seconds:.0f} s including compilation.")
-        if rows.get(name):  # rows of this protocol kept from an earlier run
-            earlier = {r["variant"]: r for r in rows[name]}.get(ablation.RANDOM_WALK)
-            if earlier is not None and (earlier["success"], earlier["runs"]) != (new[-1]["success"], new[-1]["runs"]):
+        rerun = {v for v, _ in variants} | {ablation.RANDOM_WALK}
+        kept = [r for r in rows.get(name, []) if r["variant"] not in rerun]  # earlier rows of this protocol
+        if kept:
+            problem = _differs(kept, rows[name], new)
+            if problem:
                 aside = out / f"ablation.{name}.unmerged.json"
                 aside.write_text(json.dumps(new, indent=1, default=str))
-                print(f"error: {name}: the random walk reached {new[-1]['success']}/{new[-1]['runs']} against "
-                      f"{earlier['success']}/{earlier['runs']} in the earlier rows: other memories or tasks, not "
-                      f"merged; this run's rows are in {aside}", file=sys.stderr)
+                print(f"error: {name}: {problem}; not merged, this run's rows are in {aside}", file=sys.stderr)
                 return 1
-            kept = [r for r in rows[name] if r["variant"] != ablation.RANDOM_WALK]
             rows[name] = ablation.ordered(kept + new)
             about[name] = f"{about[name]} Rows {', '.join(v.strip() for v, _ in variants)}: {made}"
         else:
@@ -93,10 +95,34 @@ def main(argv=None) -> int:
     return 0
 
 
-def _kept(path: pathlib.Path, args, variants=()) -> dict:
+def _pick(only: str) -> tuple:
+    """The `VARIANTS` rows that --only names: row numbers, each once."""
+    from soiam_jax.report import ablation
+
+    numbers = [int(i) for i in only.split(",")]
+    if any(i < 0 or i >= len(ablation.VARIANTS) for i in numbers) or len(set(numbers)) != len(numbers):
+        raise ValueError(f"--only takes distinct row numbers 0..{len(ablation.VARIANTS) - 1}, got {only}")
+    return tuple(ablation.VARIANTS[i] for i in numbers)
+
+
+def _differs(kept: list, earlier: list, new: list) -> str:
+    """Why this run's rows do not compare with the kept ones ('' if they do): other memories
+    (every row records them), else, for rows written before that, another random walk."""
+    theirs = next((r["memories"] for r in kept if "memories" in r), None)
+    if theirs is not None:
+        return "" if theirs == new[0]["memories"] else "this run's memories differ from the kept rows'"
+    walk = next((r for r in earlier if r["variant"] == new[-1]["variant"]), None)
+    if walk is not None and (walk["success"], walk["runs"]) != (new[-1]["success"], new[-1]["runs"]):
+        return (f"the random walk reached {new[-1]['success']}/{new[-1]['runs']} against "
+                f"{walk['success']}/{walk['runs']} in the earlier rows: other tasks")
+    return ""
+
+
+def _kept(path: pathlib.Path, args) -> dict:
     """The rows of an earlier ablation.json to keep beside this run's (--merge): only from the
-    same seeds and base seed, so that every protocol's rows share their keys; of this run's
-    protocols, the rows of `variants` (those it reruns) are dropped."""
+    same seeds and base seed, so that every protocol's rows share their keys. Every earlier
+    row is kept here; a protocol's rerun rows are replaced only when its run is merged, so a
+    run stopped part-way loses nothing."""
     if not path.exists():
         return {}
     earlier = json.loads(path.read_text())
@@ -105,10 +131,8 @@ def _kept(path: pathlib.Path, args, variants=()) -> dict:
     if (earlier["seeds"], earlier["seed"]) != (args.seeds, args.seed):
         raise ValueError(f"--merge: {path} holds {earlier['seeds']} seeds from base seed {earlier['seed']}, "
                          f"this run {args.seeds} from {args.seed}")
-    rerun = {name for name, _ in variants}
     about = earlier.get("about", {})
-    rows = {name: [r for r in table if r["variant"] not in rerun] if name in args.protocol.split(",") else table
-            for name, table in earlier["rows"].items()}
+    rows = earlier["rows"]
     return dict(rows=rows, about={name: about.get(name, f"an earlier run on {earlier['device']}") for name in rows})
 
 

@@ -101,7 +101,8 @@ def test_load_checkpoint(tiny_sweep, kernel):
         k: row[k] for k in ("reached", "no_path", "lost", "out_of_moves")}
     assert found["mean_moves"] == pytest.approx(row["moves"])
     assert found["goal_coverage"] == pytest.approx(row["goal_coverage"], abs=1e-6)
-    assert found["recall_at_1"] == pytest.approx(row["recall_at_1"])
+    assert found["recall_at_1"] == pytest.approx(row["recall_at_1"]) and found["paths_found"] == row["paths_found"]
+    assert (found["map_precision"], found["map_recall"]) == pytest.approx((row["map_precision"], row["map_recall"]))
     assert images(nb) >= 4  # map + associations, prototypes, trajectory, camera images
 
 

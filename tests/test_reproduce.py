@@ -179,48 +179,78 @@ def _row(variant, success, runs=8):
 def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys, monkeypatch):
     """`ablate_navigator.py --merge` keeps the other protocols of an ablation.json, with how
     each was made, and the rows of a rerun protocol that this run does not rerun; it refuses
-    one of other seeds before running anything, and rows whose random walk differs (other
-    memories or tasks) after running, keeping them aside."""
+    one of other seeds before running anything, rows of other memories (or, for rows that do
+    not record them, another random walk) after running, keeping them aside, and a run
+    stopped part-way loses no earlier row."""
     from soiam_jax.report import ablation
 
     spec = importlib.util.spec_from_file_location("ablate_script", SCRIPT.parent / "ablate_navigator.py")
     ablate = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ablate)
     paper, whole, bare = ablation.VARIANTS[0][0], ablation.VARIANTS[2][0], ablation.VARIANTS[15][0]
-    exp4 = [_row(paper, 1)]
+    exp4 = [_row(paper, 1), _row(ablation.RANDOM_WALK, 0)]
     earlier_tour = [_row(paper, 2), _row(whole, 7), _row(ablation.RANDOM_WALK, 1)]
     (tmp_path / "ablation.json").write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)",
                                                          "about": {"exp4": "2 seeds, earlier", "tour": "tour, earlier"},
                                                          "rows": {"exp4": exp4, "tour": earlier_tour}}))
     args = ablate.argparse.Namespace(seeds=2, seed=0, protocol="tour")
-    kept = ablate._kept(tmp_path / "ablation.json", args, (ablation.VARIANTS[2],))
-    assert kept["rows"] == {"exp4": exp4, "tour": [earlier_tour[0], earlier_tour[2]]}
+    kept = ablate._kept(tmp_path / "ablation.json", args)
+    assert kept["rows"] == {"exp4": exp4, "tour": earlier_tour}
     assert kept["about"] == {"exp4": "2 seeds, earlier", "tour": "tour, earlier"}
     assert ablate.main(["--protocol", "tour", "--seeds", "16", "--merge", "--out", str(tmp_path)]) == 2
     assert "holds 2 seeds from base seed 0, this run 16 from 0" in capsys.readouterr().err
-    assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "999", "--out", str(tmp_path)]) == 2
+    for bad in ("999", "-1", "2,2"):
+        assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", bad, "--out", str(tmp_path)]) == 2
+        assert "--only takes distinct row numbers" in capsys.readouterr().err
+
+    def fake(success, walk, memories=None):
+        def run(base, keys, variants):
+            rows = [_row(name, success) for name, _ in variants] + [_row(ablation.RANDOM_WALK, walk)]
+            return [dict(r, memories=memories) for r in rows] if memories else rows
+        return run
+
+    # Stopped after the tour, before exp4: every earlier row is still in the file.
+    def stop(base, keys, variants):
+        if base.world.scene == "exp3_symbols":  # exp4 is navigated in Experiment 3's arena
+            raise KeyboardInterrupt
+        return fake(5, 1)(base, keys, variants)
+    monkeypatch.setattr(ablation, "run", stop)
+    with pytest.raises(KeyboardInterrupt):
+        ablate.main(["--protocol", "tour,exp4", "--seeds", "2", "--only", "0", "--merge", "--out", str(tmp_path)])
+    saved = json.loads((tmp_path / "ablation.json").read_text())
+    assert saved["rows"]["exp4"] == exp4 and [r["success"] for r in saved["rows"]["tour"]] == [5, 7, 1]
 
     # The bare navigator and the whole one rerun: the paper's row is kept, the rest replaced, in table order.
-    monkeypatch.setattr(ablation, "run", lambda base, keys, variants: [_row(name, 5) for name, _ in variants]
-                        + [_row(ablation.RANDOM_WALK, 1)])
+    monkeypatch.setattr(ablation, "run", fake(5, 1, {"place_nodes": [3, 4]}))
     assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "15,2", "--merge", "--out", str(tmp_path)]) == 0
     saved = json.loads((tmp_path / "ablation.json").read_text())
     assert [(r["variant"], r["success"]) for r in saved["rows"]["tour"]] == [
-        (paper, 2), (whole, 5), (bare, 5), (ablation.RANDOM_WALK, 1)]
+        (paper, 5), (whole, 5), (bare, 5), (ablation.RANDOM_WALK, 1)]
     assert saved["rows"]["exp4"] == exp4 and saved["about"]["tour"].startswith("tour, earlier Rows ")
     table = (tmp_path / "ABLATION.md").read_text()
+    table = table[table.index("(`tour`)"):]  # the tour's section
     assert "| + shift matching alone" not in table
     assert table.index("| paper navigator |") < table.index("| repeat navigator (all pieces) |") < table.index(
         "| repeat navigator, no pieces") < table.index("| random walk")
 
-    # A random walk unlike the earlier rows': nothing merged, this run's rows kept aside.
+    # Other memories than the kept rows': nothing merged, this run's rows kept aside.
     before = (tmp_path / "ablation.json").read_text()
-    monkeypatch.setattr(ablation, "run", lambda base, keys, variants: [_row(name, 5) for name, _ in variants]
-                        + [_row(ablation.RANDOM_WALK, 3)])
+    monkeypatch.setattr(ablation, "run", fake(5, 1, {"place_nodes": [3, 5]}))
     assert ablate.main(["--protocol", "tour", "--seeds", "2", "--only", "16", "--merge", "--out", str(tmp_path)]) == 1
-    assert "random walk reached 3/8 against 1/8" in capsys.readouterr().err
+    assert "this run's memories differ from the kept rows'" in capsys.readouterr().err
     assert (tmp_path / "ablation.json").read_text() == before
     assert json.loads((tmp_path / "ablation.tour.unmerged.json").read_text())[0]["variant"] == ablation.VARIANTS[16][0]
+    # Rows that record no memories (exp4's): another random walk is refused, the same one merged.
+    monkeypatch.setattr(ablation, "run", fake(5, 3))
+    assert ablate.main(["--protocol", "exp4", "--seeds", "2", "--only", "16", "--merge", "--out", str(tmp_path)]) == 1
+    assert "the random walk reached 3/8 against 0/8" in capsys.readouterr().err
+    monkeypatch.setattr(ablation, "run", fake(5, 0))
+    assert ablate.main(["--protocol", "exp4", "--seeds", "2", "--only", "16", "--merge", "--out", str(tmp_path)]) == 0
+    # A run that replaces every earlier row of a protocol needs no agreement and starts its about line afresh.
+    monkeypatch.setattr(ablation, "run", fake(6, 4))
+    assert ablate.main(["--protocol", "exp4", "--seeds", "2", "--only", "0,16", "--merge", "--out", str(tmp_path)]) == 0
+    saved = json.loads((tmp_path / "ablation.json").read_text())
+    assert [r["success"] for r in saved["rows"]["exp4"]] == [6, 6, 4] and " Rows " not in saved["about"]["exp4"]
 
 
 def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
@@ -234,13 +264,20 @@ def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
     assert order[0].startswith("paper navigator") and order[-1] == ablation.RANDOM_WALK
     sections = [ablation._section(name) for name in order]
     assert sections == sorted(sections)
-    assert order.index("repeat navigator (all pieces)") < order.index("  without tracking the expected view")
+    assert order.index("repeat navigator (all pieces)") < order.index("  without tracking beyond the candidates")
     table = ablation.markdown(shuffled)
     assert "| + shift matching alone (on the bare navigator) |" in table
     assert "| without heading correction (piece off/on) |" in table
     for name in ("exp4", "tour"):  # every row is a valid config of the protocols it runs on
         assert len(ablation.configs(protocols.get(name).config("full", []))) == len(ablation.VARIANTS)
     bare = dict(ablation.VARIANTS)[ablation.VARIANTS[15][0]]
+    for name in ("exp4", "tour", "exp3_tour", "exp2_tour"):  # the bare navigator has every piece off everywhere
+        nav = protocols.get(name).config("full", []).replace(bare).nav
+        assert (nav.max_shift, nav.correct_heading, nav.candidate_ratio, nav.track_ratio, nav.view_blur) == (
+            0, False, 1.0, 0.0, 0.0), name
+        assert not any((nav.remove_mean, nav.spots, nav.links, nav.reverse, nav.link_heading, nav.home_search,
+                        nav.distinctive, nav.sure_arrival, nav.sequence, nav.confirm_start)), name
+        assert nav.repeat_penalty == 0.0 and nav.heading_gate == 0.0, name
     for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
         changed = {k for k in settings if settings[k] != bare.get(k)}
         assert 1 <= len(changed) <= 2 and "nav.navigator" not in changed, name

@@ -8,8 +8,11 @@ the same tasks. Rates are pooled over seeds × tasks with Wilson intervals.
 Two views of the repeat navigator's pieces: each piece switched off in turn from the whole
 navigator (rows "without ..."), and each piece switched on alone over the bare navigator
 (`BARE`: nearest view by the paper's window, its recorded move replayed, a new plan at every
-move; rows "+ ... alone"). `VARIANTS` only grows at its end: its row numbers are what
-`scripts/ablate_navigator.py --only` records.
+move; rows "+ ... alone"). Candidates and tracking overlap: the expected view is kept while
+it is a candidate (within `candidate_ratio` × the best distance) or, with tracking, while it
+is within `track_ratio` × the map's scale. So "without tracking" still keeps it while it is
+a candidate, and "candidates alone" keeps it while it is one. `VARIANTS` only grows at its
+end: its row numbers are what `scripts/ablate_navigator.py --only` records.
 """
 
 from __future__ import annotations
@@ -35,20 +38,23 @@ VARIANTS = (
     ("repeat navigator, brightness +0.15 while navigating", {"nav.navigator": "repeat", "nav.brightness": 0.15}),
 )
 
-# The bare repeat navigator: every piece off. Nearest view by the paper's 24-column window,
-# its recorded move replayed open loop, a new plan from the nearest view at every move.
+# The bare repeat navigator: every piece off, whatever the protocol switches on. Nearest view
+# by the paper's 24-column window, its recorded move replayed open loop, a new plan from the
+# nearest view at every move.
 BARE = {"nav.navigator": "repeat", "nav.max_shift": 0, "nav.correct_heading": False, "nav.candidate_ratio": 1.0,
         "nav.track_ratio": 0.0, "nav.view_blur": 0.0, "nav.remove_mean": False, "nav.spots": False,
-        "nav.repeat_penalty": 0.0, "nav.links": False}
+        "nav.repeat_penalty": 0.0, "nav.links": False, "nav.reverse": False, "nav.link_heading": False,
+        "nav.home_search": False, "nav.distinctive": False, "nav.sure_arrival": False, "nav.sequence": False,
+        "nav.heading_gate": 0.0, "nav.confirm_start": False}
 _ALONE = "  + "
 
 VARIANTS += (
-    ("  without tracking the expected view", {"nav.navigator": "repeat", "nav.track_ratio": 0.0}),
+    ("  without tracking beyond the candidates", {"nav.navigator": "repeat", "nav.track_ratio": 0.0}),
     ("  without the cost of a failed move", {"nav.navigator": "repeat", "nav.repeat_penalty": 0.0}),
     ("repeat navigator, no pieces (nearest view, its recorded move, replan)", BARE),
     (f"{_ALONE}shift matching alone", {**BARE, "nav.max_shift": 8}),
     (f"{_ALONE}shift matching and heading correction", {**BARE, "nav.max_shift": 8, "nav.correct_heading": True}),
-    (f"{_ALONE}candidates alone", {**BARE, "nav.candidate_ratio": 1.25}),
+    (f"{_ALONE}candidates alone (the expected view kept while it is one)", {**BARE, "nav.candidate_ratio": 1.25}),
     (f"{_ALONE}tracking the expected view alone", {**BARE, "nav.track_ratio": 0.5}),
     (f"{_ALONE}smoothing alone", {**BARE, "nav.view_blur": 0.5}),
     (f"{_ALONE}mean removal alone", {**BARE, "nav.remove_mean": True}),
@@ -96,11 +102,22 @@ def run(base: experiment.Config, keys: jax.Array, variants=VARIANTS) -> list[dic
                          interval=stats.wilson(int(success.sum()), int(success.size)),
                          spl=float(np.mean(m["spl"])), moves=float(np.mean(m["moves"])),
                          outcomes=np.bincount(np.asarray(m["outcome"]).ravel(), minlength=5).tolist()))
+    explored = memories(outs[0])
+    for row in rows:
+        row["memories"] = explored
     base_success = np.asarray(outs[0]["baseline_success"])
     rows.append(dict(variant=RANDOM_WALK, settings={}, success=int(base_success.sum()),
                      runs=int(base_success.size), interval=stats.wilson(int(base_success.sum()), int(base_success.size)),
-                     spl=float("nan"), moves=float("nan"), outcomes=[]))
+                     spl=float("nan"), moves=float("nan"), outcomes=[], memories=explored))
     return rows
+
+
+def memories(m: dict) -> dict:
+    """What each seed's exploration learned, per seed (the same for every row of a run): the
+    number of place nodes, clusters, associations and map edges. Two runs with other
+    memories almost never agree on all of them (`scripts/ablate_navigator.py --merge`)."""
+    return {name: np.asarray(m[name]).astype(int).tolist()
+            for name in ("place_nodes", "place_clusters", "associations", "map_edges")}
 
 
 def markdown(rows: list[dict]) -> str:

@@ -449,7 +449,7 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
         if not rows:
             continue
         by_variant = {r["variant"].strip(): r for r in rows}
-        walk = by_variant.get("random walk, oracle stop")
+        walk = by_variant.get(ablation.RANDOM_WALK)
         L.append(f"| {number} | `{name}`: {task} | {_paper_navigation(name)} | "
                  f"{_cell(by_variant.get(PAPER_NAVIGATOR))} | {_cell(by_variant.get(REPEAT_NAVIGATOR))} | "
                  f"{_cell(walk, spl=False)} |")
