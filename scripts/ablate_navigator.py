@@ -83,7 +83,7 @@ def main(argv=None) -> int:
                 print(f"error: {name}: {problem}; not merged, this run's rows are in {aside}", file=sys.stderr)
                 return 1
             rows[name] = ablation.ordered(kept + new)
-            about[name] = f"{about[name]} Rows {', '.join(v.strip() for v, _ in variants)}: {made}"
+            about[name] = f"{about[name]} Then {made}"  # the command names the rows it ran (--only)
         else:
             rows[name], about[name] = new, made
         print(f"{name}: {seconds:.0f} s\n{ablation.markdown(rows[name])}\n", flush=True)

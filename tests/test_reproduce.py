@@ -226,7 +226,7 @@ def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys, monke
     saved = json.loads((tmp_path / "ablation.json").read_text())
     assert [(r["variant"], r["success"]) for r in saved["rows"]["tour"]] == [
         (paper, 5), (whole, 5), (bare, 5), (ablation.RANDOM_WALK, 1)]
-    assert saved["rows"]["exp4"] == exp4 and saved["about"]["tour"].startswith("tour, earlier Rows ")
+    assert saved["rows"]["exp4"] == exp4 and saved["about"]["tour"].startswith("tour, earlier Then ")
     table = (tmp_path / "ABLATION.md").read_text()
     table = table[table.index("(`tour`)"):]  # the tour's section
     assert "| + shift matching alone" not in table
@@ -250,7 +250,7 @@ def test_the_ablation_merges_only_rows_of_the_same_seeds(tmp_path, capsys, monke
     monkeypatch.setattr(ablation, "run", fake(6, 4))
     assert ablate.main(["--protocol", "exp4", "--seeds", "2", "--only", "0,16", "--merge", "--out", str(tmp_path)]) == 0
     saved = json.loads((tmp_path / "ablation.json").read_text())
-    assert [r["success"] for r in saved["rows"]["exp4"]] == [6, 6, 4] and " Rows " not in saved["about"]["exp4"]
+    assert [r["success"] for r in saved["rows"]["exp4"]] == [6, 6, 4] and " Then " not in saved["about"]["exp4"]
 
 
 def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
