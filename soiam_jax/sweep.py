@@ -187,8 +187,9 @@ def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_
     NumPy, batched over `ids`), their keys, their explorations' traces (the repeat
     navigator's views) and, with `memory.features="learned"`, each seed's own encoder."""
     tree = {"state": host["state"], "map": host["map"], "seeds": np.asarray(ids, np.int32),
-            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids))),
-            "trace": dataclasses.replace(host["trace"], encoder=None)}
+            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))}
+    if host.get("trace") is not None:
+        tree["trace"] = dataclasses.replace(host["trace"], encoder=None)  # the encoder is saved on its own
     learned = host.get("encoder") is not None
     if learned:
         tree["encoder"] = host["encoder"]

@@ -76,12 +76,15 @@ def test_encoder_checkpoint_round_trip_and_reuse(learned_run, tmp_path):
     _, _, _, out = learned_run
     run = tmp_path / "run"
     checkpoint.write_config(run, CONFIG, {"seeds": 2, "chunk": 2, "base_seed": 0})
-    host = jax.tree.map(np.asarray, {k: out[k] for k in ("state", "map", "encoder")})
+    host = jax.tree.map(np.asarray, {k: out[k] for k in ("state", "map", "encoder", "trace")})
     sweep.save_chunk(run, 0, host, np.arange(2), base_seed=0)
     loaded = checkpoint.load(run, 1)
     assert loaded["config"] == CONFIG
     for name, value in host["encoder"].items():
         np.testing.assert_array_equal(np.asarray(loaded["encoder"][name]), value[1])
+        # the trace comes back with the seed's own encoder, the one its centre features came from
+        np.testing.assert_array_equal(np.asarray(loaded["trace"].encoder[name]), value[1])
+    np.testing.assert_array_equal(np.asarray(loaded["trace"].centre), host["trace"].centre[1])
     np.testing.assert_array_equal(np.asarray(loaded["state"].places.weights), host["state"].places.weights[1])
     # the restored encoder and memory keep learning together: a feature of a window goes in
     window = np.asarray(out["trace"].windows[1, 0])
