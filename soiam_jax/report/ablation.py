@@ -63,14 +63,15 @@ VARIANTS += (
     (f"{_ALONE}loop-closure links alone", {**BARE, "nav.links": True}),
 )
 RANDOM_WALK = "random walk, oracle stop"
+PAPER_NAVIGATOR, REPEAT_NAVIGATOR = VARIANTS[0][0], VARIANTS[2][0]  # the two navigators' rows, by name
 
 
 def _section(name: str) -> int:
     """Where a row goes in a table: the paper's navigator, the whole repeat navigator and its
     pieces off, the perturbed runs, the bare navigator and its pieces alone, the random walk."""
-    if name.startswith("paper navigator"):
+    if name.startswith(PAPER_NAVIGATOR):
         return 0
-    if name == "repeat navigator (all pieces)" or (name.startswith("  ") and not name.startswith(_ALONE)):
+    if name == REPEAT_NAVIGATOR or (name.startswith("  ") and not name.startswith(_ALONE)):
         return 1
     if name.startswith("repeat navigator, no pieces") or name.startswith(_ALONE):
         return 3

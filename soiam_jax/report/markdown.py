@@ -380,7 +380,7 @@ def _summary_spl(e: dict):
 # --------------------------------------------------------------------------------------------
 # The navigators compared (scripts/ablate_navigator.py's ablation.json).
 
-PAPER_NAVIGATOR, REPEAT_NAVIGATOR = "paper navigator", "repeat navigator (all pieces)"
+PAPER_NAVIGATOR, REPEAT_NAVIGATOR = ablation.PAPER_NAVIGATOR, ablation.REPEAT_NAVIGATOR
 PAPER_NAVIGATION = {"exp1": "fig12", "exp3": "exp3", "exp4": "exp4"}  # protocol -> its `paper` entry of navigation
 PAPER_NAVIGATION_TEXT = {"exp3_tour": "reached (one run of each command shown, Fig. 17)"}  # readings of a paper experiment
 
