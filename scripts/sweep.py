@@ -91,11 +91,9 @@ def main(argv=None) -> int:
 
     if args.distributed:
         jax.distributed.initialize()
-    # Compiled programs are cached on disk: a second sweep of the same config starts at once.
-    jax.config.update("jax_compilation_cache_dir", os.environ.get(
-        "SOIAM_JAX_CACHE", str(pathlib.Path.home() / ".cache" / "soiam_jax" / "xla")))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
-    from soiam_jax import sweep
+    from soiam_jax import programs, sweep
+
+    programs.enable_cache()  # traced and compiled programs on disk: a second sweep of a config starts at once
 
     try:
         config, seeds, out, chunk, base_seed, resume = build(args)

@@ -331,16 +331,16 @@ class Config:
         world's places. A token is "spawn" (start only), a place word, or "train:K", the
         K-th image of the exploration (the paper's Fig. 12 goals: the 40th and 100th
         training images)."""
-        words = tuple(world.places)
+        words = world.words
         tasks = self.eval.tasks or tuple(f"spawn>{p}" for p in words)
         return tuple(_task(task, words, self.num_images) for task in tasks)
 
     def guide_plan(self, world) -> tuple:
         """The guide's targets (every place by default), checked against the world's places."""
-        targets = self.explore.guide_targets or tuple(world.places)
+        targets = self.explore.guide_targets or world.words
         for word in targets:
-            if word not in world.places:
-                raise ValueError(f"guide target {word!r} is not a place (places: {', '.join(world.places)})")
+            if word not in world.words:
+                raise ValueError(f"guide target {word!r} is not a place (places: {', '.join(world.words)})")
         return targets
 
 

@@ -5,8 +5,9 @@ image, action and next image go through the two memory layers and into the assoc
 layer in one `lax.scan`, each image once, in the order taken (Fig. 3); then build the map
 and navigate the configured tasks in closed loop (`soiam_jax.navigators`), scored against
 the simulator's ground truth (`soiam_jax.metrics`). `Config` (`soiam_jax.config`) is static
-(hashable): close over it and the world, then `jax.jit(jax.vmap(...))` over keys; every
-seed shares one compilation. Several training phases (Experiment 2) continue from the
+(hashable): close over it; the world is a pytree, an argument of the program (or closed
+over), so every seed and every arena of one structure share one compilation
+(`seed_stages`, `soiam_jax.programs`). Several training phases (Experiment 2) continue from the
 previous memories: `explore` takes and returns the learner state (and, with learned
 features, takes the first phase's `trace.encoder`, so that every phase learns in one
 feature space). The paper's experiments as data: `soiam_jax.protocols`.
@@ -35,7 +36,7 @@ from soiam_jax.world import env, policies
 Array = jax.Array
 
 __all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run", "run_navigators",
-           "load_world", "navigation_world", "learner_params", "init_state", "goal_places"]
+           "load_world", "navigation_world", "learner_params", "init_state", "goal_places", "check", "seed_stages"]
 
 
 def load_world(config: Config, scene: str | None = None) -> env.World:
@@ -106,8 +107,8 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
     else:
         legs, moves = config.explore.moves // config.explore.guide_leg_moves, config.explore.guide_leg_moves
         words = config.guide_plan(world)
-        targets = jnp.asarray([world.places[w][:2] for w in words], jnp.float32)
-        headings = jnp.asarray([world.places[w][2] for w in words], jnp.float32)
+        plan = world.sites[jnp.asarray([world.words.index(w) for w in words])]
+        targets, headings = plan[:, :2], plan[:, 2]
 
     wanders = config.explore.policy == "random" and config.explore.walk == "wander"
 
@@ -263,16 +264,15 @@ class Views:
 
 def _views(world: env.World, config: Config, key: Array, starts: Array, from_spawn: Array,
            encoder: dict | None = None) -> Views:
-    words = tuple(world.places)
+    words, sites = world.words, world.sites
     p, q, b, t = len(words), config.eval.queries_per_place, 4, starts.shape[0]
-    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
     k_pose, k_yaw, k_view = jax.random.split(key, 3)
     jitter = jax.vmap(lambda pose, k, yaw: _jitter(pose, k, config.eval.start_jitter, yaw), in_axes=(0, 0, None))
     bind = jitter(jnp.repeat(sites, b, axis=0), jax.random.split(k_pose, p * b), 0.1)
     query = jitter(jnp.repeat(sites, q, axis=0), jax.random.split(jax.random.fold_in(k_pose, 1), p * q), 0.2)
     start = jitter(starts, jax.random.split(jax.random.fold_in(k_pose, 2), t), 0.1)
     spawn_yaw = jax.random.uniform(k_yaw, (t,), minval=-jnp.pi, maxval=jnp.pi)
-    spawn = jnp.asarray(world.spawns[0], jnp.float32)
+    spawn = world.spawn_poses[0]
     start = jnp.where(from_spawn[:, None], jnp.concatenate([jnp.broadcast_to(spawn[:2], (t, 2)), spawn_yaw[:, None]], 1),
                       start)
     poses = jnp.concatenate([sites, bind, query, start])
@@ -298,7 +298,7 @@ def goal_places(world: env.World, config: Config, places: memory.MemoryState, vi
     does on arriving at each box (Sec. 5.6, "binding the symbol to the training data during
     the learning phase") -- or, with `nav.word_binding="views"` or for a place the
     exploration never reached, to views of the place shown with the word."""
-    words = tuple(world.places)
+    words = world.words
     labels = lab.place_of_node
     c = places.capacity
     if config.nav.goal_by == "image":
@@ -371,9 +371,8 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     unit, sigma, radius = config.memory.place_unit, config.nav.sigma, config.eval.success_radius
     the_map = learner.build_map(params, state, unit=unit)
     k_views, k_tasks = jax.random.split(key)
-    words = tuple(world.places)
+    words, sites = world.words, world.sites
     pairs = config.tasks_for(world)
-    sites = jnp.asarray([world.places[w] for w in words], jnp.float32)
     start_kind = [s[0] for s, _ in pairs]
     start_index = jnp.asarray([s[1] for s, _ in pairs], jnp.int32)
     start_poses = jnp.where(jnp.asarray([k == "train" for k in start_kind])[:, None], trace.poses[start_index],
@@ -507,9 +506,32 @@ def run_phases(phases: tuple[env.World, ...], navigated: env.World, config: Conf
 
 
 def compile_run(config: Config, world: env.World | None = None):
-    """(world, jitted seeds -> results): `fn(keys [S])` runs S seeds as one `jit(vmap)`."""
+    """(world, jitted (world, keys [S]) -> results): `run` over S seeds as one `jit(vmap)`,
+    the world an argument (arenas of one structure share the compiled program)."""
     world = world or load_world(config)
-    config.tasks_for(world)  # fail on bad tasks before compiling
+    check(config, world)
+    return world, jax.jit(jax.vmap(lambda w, k: run(w, config, k), in_axes=(None, 0)))
+
+
+def check(config: Config, world: env.World) -> None:
+    """Fail on tasks or guide targets the world does not have, before anything compiles."""
+    config.tasks_for(world)
     if config.explore.policy == "guide":
         config.guide_plan(world)
-    return world, jax.jit(jax.vmap(lambda k: run(world, config, k)))
+
+
+def seed_stages(config: Config):
+    """`run` over a batch of seeds as two stages, the world an argument and the keys raw
+    (`jax.random.key_data`, [S, 2]) so that both export (`soiam_jax.programs`):
+    `explore(world, keys) -> (state, trace)` and `evaluate(world, keys, state, trace) ->
+    {"metrics", "map"}`, split where the exploration ends, with `run`'s keys."""
+    def explore_batch(world, keys):
+        return jax.vmap(lambda k: explore_seed(world, config, jax.random.wrap_key_data(k)))(keys)
+
+    def evaluate_batch(world, keys, state, trace):
+        def one(k, st, tr):
+            out = evaluate(world, config, jax.random.split(jax.random.wrap_key_data(k))[1], st, tr)
+            return {"metrics": out["metrics"], "map": out["map"]}
+        return jax.vmap(one)(keys, state, trace)
+
+    return explore_batch, evaluate_batch

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from soiam_jax import checkpoint, experiment, memory, navigate, stats
+from soiam_jax import checkpoint, experiment, memory, navigate, programs, stats
 from soiam_jax.world import env
 
 RATES = ("success", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
@@ -217,27 +217,40 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
     done = set(checkpoint.completed_chunks(out)) & {i for i in range(len(plan)) if (out / "chunks" / f"{i:05d}.json").exists()}
     todo = [i for i in range(len(plan)) if i not in done]
 
-    _, fn = experiment.compile_run(config, world)
+    explore_fn, evaluate_fn = experiment.seed_stages(config)
     sharding = NamedSharding(mesh, PartitionSpec("seeds"))
+    if mesh.size > 1:
+        world = jax.device_put(world, NamedSharding(mesh, PartitionSpec()))  # replicated
     timing = {"compile_s": 0.0, "run_s": 0.0}
-    compiled = None
+    stages = None
     bar = None
     if progress and todo:
         from tqdm.auto import tqdm
         bar = tqdm(total=sum(len(plan[i]) for i in todo), unit="seed", desc="seeds")
+    say = bar.write if bar is not None else (lambda line: None)
     example = None
     for index in todo:
         ids = plan[index]
         padded = np.concatenate([ids, np.full(chunk - len(ids), ids[-1])])
-        keys = jax.device_put(seed_keys(base_seed, padded), sharding)
-        if compiled is None:
-            t0 = time.perf_counter()
-            compiled = fn.lower(keys).compile()
-            timing["compile_s"] = time.perf_counter() - t0
-            if bar is not None:
-                bar.write(f"compiled in {timing['compile_s']:.1f} s ({mesh.size} device(s), {chunk} seeds per call)")
+        keys = jax.device_put(jax.random.key_data(seed_keys(base_seed, padded)), sharding)
         t0 = time.perf_counter()
-        result = jax.block_until_ready(compiled(keys))
+        if stages is None:
+            say("compiling (the first run of a configuration only) ...")
+            stages = [programs.build("sweep-explore", explore_fn, (world, keys), ident=repr(config))]
+            timing["compile_s"] += stages[0].trace_s + stages[0].compile_s
+            t0 = time.perf_counter()
+        state, trace = stages[0](world, keys)
+        if len(stages) == 1:
+            jax.block_until_ready((state, trace))
+            explore_s = time.perf_counter() - t0
+            stages.append(programs.build("sweep-evaluate", evaluate_fn, (world, keys, state, trace), ident=repr(config)))
+            timing["compile_s"] += stages[1].trace_s + stages[1].compile_s
+            timing["programs"] = "loaded" if all(s.how == "loaded" for s in stages) else "traced"
+            say(f"{'loaded' if timing['programs'] == 'loaded' else 'compiled'} in {timing['compile_s']:.1f} s "
+                f"({mesh.size} device(s), {chunk} seeds per call)")
+            t0 = time.perf_counter() - explore_s
+        outputs = stages[1](world, keys, state, trace)
+        result = jax.block_until_ready(dict(outputs, state=state, trace=trace, encoder=trace.encoder))
         seconds = time.perf_counter() - t0
         timing["run_s"] += seconds
         real = len(ids)

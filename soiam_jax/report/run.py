@@ -29,12 +29,10 @@ from soiam_jax.report.stats import (cluster_sizes, extent, mean_ci, memory_stats
 
 
 def setup_jax() -> None:
-    """XLA's persistent compilation cache: SOIAM_JAX_CACHE, default ~/.cache/soiam_jax/xla."""
-    import jax
+    """XLA's persistent compilation cache in the library's one cache folder (`soiam_jax.programs`)."""
+    from soiam_jax import programs
 
-    jax.config.update("jax_compilation_cache_dir", os.environ.get(
-        "SOIAM_JAX_CACHE", str(pathlib.Path.home() / ".cache" / "soiam_jax" / "xla")))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    programs.enable_cache()
 
 
 def noise(config, factor=1.0, action=None):

@@ -27,24 +27,53 @@ MAX_WHEEL_SPEED = 6.28  # rad/s, the e-puck's
 
 @dataclasses.dataclass(frozen=True)
 class World:
-    """A loaded arena: the MJX model, its camera and its named places. Static: close over
-    it (functools.partial) rather than passing it through jit."""
+    """A loaded arena: the MJX model, its camera and its named places.
 
-    model: mujoco.MjModel
+    A pytree: its arrays (the MJX model's, the camera's tables, the place and spawn poses)
+    are leaves and its structure (geom types, place words, the noise settings) is static,
+    so a world can be a `jit` argument and arenas of one structure share one compiled
+    program. The C model and the `places`/`spawns` mappings are for the host: inside a
+    traced function they are None (use `sites`, `spawn_poses` and `words`)."""
+
+    model: mujoco.MjModel | None
     mx: mjx.Model
     camera: camera.CameraSpec
-    places: dict  # word -> (x, y, yaw) of site place_<word>
-    spawns: tuple  # (x, y, yaw) of the spawn_* sites
+    places: dict | None  # word -> (x, y, yaw) of site place_<word> (host only)
+    spawns: tuple | None  # (x, y, yaw) of the spawn_* sites (host only)
     root: int = 0  # qpos address of the robot's free joint
     action_seconds: float = 0.5
     action_noise: float = 0.0
     image_noise: float = 0.0
     brightness: float = 0.0  # gray-level offset added to every image (a lighting change), then clipped
     blur: float = 0.0  # std (pixels) of a Gaussian smoothing of every image; 0: the paper's raw pixels
+    timestep: float = 0.005  # the physics step (the model's opt.timestep)
+    words: tuple = ()  # the place words, in file order (static)
+    sites: Array | None = None  # [P, 3] (x, y, yaw) of each place's site, in `words` order
+    spawn_poses: Array | None = None  # [K, 3] (x, y, yaw) of each spawn site
 
     @property
     def substeps(self) -> int:
-        return max(1, int(round(self.action_seconds / self.model.opt.timestep)))
+        return max(1, int(round(self.action_seconds / self.timestep)))
+
+    def site(self, word: str) -> Array:
+        """(x, y, yaw) of place `word`'s site; works inside traced code."""
+        return self.sites[self.words.index(word)]
+
+
+_DATA = ("mx", "camera", "sites", "spawn_poses")
+_META = ("root", "action_seconds", "action_noise", "image_noise", "brightness", "blur", "timestep", "words")
+
+
+def _flatten_world(world: World):
+    return (tuple((jax.tree_util.GetAttrKey(n), getattr(world, n)) for n in _DATA),
+            tuple(getattr(world, n) for n in _META))
+
+
+def _unflatten_world(meta, data) -> World:
+    return World(model=None, places=None, spawns=None, **dict(zip(_DATA, data)), **dict(zip(_META, meta)))
+
+
+jax.tree_util.register_pytree_with_keys(World, _flatten_world, _unflatten_world)
 
 
 @jax.tree_util.register_dataclass
@@ -102,8 +131,11 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
     spawns = tuple(_site_pose(model, i) for i, n in enumerate(names) if n.startswith("spawn_"))
     root = int(model.jnt_qposadr[model.joint("epuck_root").id])
     spec = camera.make_camera(model, texture_filter=options.pop("texture_filter", "nearest"))
-    return World(model=model, mx=mjx.put_model(model), camera=spec,
-                 places=places, spawns=spawns or ((0.0, 0.0, 0.0),), root=root, **options)
+    spawns = spawns or ((0.0, 0.0, 0.0),)
+    return World(model=model, mx=mjx.put_model(model), camera=spec, places=places, spawns=spawns, root=root,
+                 timestep=float(model.opt.timestep), words=tuple(places),
+                 sites=jnp.asarray([places[w] for w in places], jnp.float32),
+                 spawn_poses=jnp.asarray(spawns, jnp.float32), **options)
 
 
 def _with_pose(world: World, data: mjx.Data, x, y, yaw) -> mjx.Data:
@@ -119,8 +151,7 @@ def _with_pose(world: World, data: mjx.Data, x, y, yaw) -> mjx.Data:
 def reset(world: World, key: Array, spawn: int | Array = 0, random_yaw: bool = True) -> EnvState:
     """The robot at spawn site `spawn`, facing a random direction (or the site's yaw)."""
     key, k_yaw = jax.random.split(key)
-    spawns = jnp.asarray(world.spawns, jnp.float32)
-    x, y, yaw = spawns[spawn]
+    x, y, yaw = world.spawn_poses[spawn]
     yaw = jnp.where(random_yaw, jax.random.uniform(k_yaw, (), minval=-jnp.pi, maxval=jnp.pi), yaw)
     return EnvState(data=_with_pose(world, mjx.make_data(world.mx), x, y, yaw), key=key)
 
