@@ -47,12 +47,12 @@ def main():
     world, fn = experiment.compile_run(config)
     keys = sweep.seed_keys(0, [0])
     t0 = time.perf_counter()
-    one = fn.lower(keys).compile()
+    one = fn.lower(world, keys).compile()
     compile_one = time.perf_counter() - t0
-    jax.block_until_ready(one(keys))
+    jax.block_until_ready(one(world, keys))
     t0 = time.perf_counter()
     for s in range(1, 4):
-        jax.block_until_ready(one(sweep.seed_keys(0, [s])))
+        jax.block_until_ready(one(world, sweep.seed_keys(0, [s])))
     per_seed_one = (time.perf_counter() - t0) / 3
     rows = [dict(seeds=1, mode="one seed per call (baseline)", compile_s=compile_one, wall_s=per_seed_one,
                  seeds_per_s=1 / per_seed_one, speedup=1.0, s_per_seed=per_seed_one)]

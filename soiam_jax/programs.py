@@ -31,6 +31,7 @@ import time
 import typing
 
 import jax
+import jax.numpy as jnp
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 CACHE_ENV = "SOIAM_JAX_CACHE"
@@ -114,11 +115,17 @@ class Built:
     ops: int | None = None  # StableHLO operations of the lowered program (`count_ops`), when asked for
 
     def __call__(self, *args):
-        leaves, tree = jax.tree.flatten(args)
+        leaves, tree = _leaves(args)
         if tree != self.in_tree:
             raise ValueError("arguments of another structure than the program was built for "
                              "(another arena structure or config): build it for them")
         return jax.tree.unflatten(self.out_tree, self.compiled(*leaves))
+
+
+def _leaves(args):
+    """(leaves, structure) of `args`, Python numbers (e.g. a world's noise levels) as arrays."""
+    leaves, tree = jax.tree.flatten(args)
+    return [a if hasattr(a, "shape") else jnp.asarray(a) for a in leaves], tree
 
 
 def _flat(fn, in_tree, box):
@@ -164,7 +171,7 @@ def build(name: str, fn: typing.Callable, args: tuple, ident: str = "", export: 
     traced each time. `count` also counts the lowered program's operations."""
     if export is None:
         export = jax.device_count() == 1 and _has_flatbuffers()
-    leaves, in_tree = jax.tree.flatten(args)
+    leaves, in_tree = _leaves(args)
     specs = _specs(leaves)
     box = {}
     flat = _flat(fn, in_tree, box)

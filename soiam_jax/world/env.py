@@ -30,9 +30,9 @@ class World:
     """A loaded arena: the MJX model, its camera and its named places.
 
     A pytree: its arrays (the MJX model's, the camera's tables, the place and spawn poses)
-    are leaves and its structure (geom types, place words, the noise settings) is static,
-    so a world can be a `jit` argument and arenas of one structure share one compiled
-    program. The C model and the `places`/`spawns` mappings are for the host: inside a
+    are leaves and the noise levels are leaves too; its structure (geom types, place words, the smoothing) is static,
+    so a world can be a `jit` argument and arenas of one structure (and noise levels)
+    share one compiled program. The C model and the `places`/`spawns` mappings are for the host: inside a
     traced function they are None (use `sites`, `spawn_poses` and `words`)."""
 
     model: mujoco.MjModel | None
@@ -60,8 +60,8 @@ class World:
         return self.sites[self.words.index(word)]
 
 
-_DATA = ("mx", "camera", "sites", "spawn_poses")
-_META = ("root", "action_seconds", "action_noise", "image_noise", "brightness", "blur", "timestep", "words")
+_DATA = ("mx", "camera", "sites", "spawn_poses", "action_noise", "image_noise", "brightness")  # may vary per program call
+_META = ("root", "action_seconds", "blur", "timestep", "words")  # the structure: fixed in a compiled program
 
 
 def _flatten_world(world: World):
