@@ -153,6 +153,8 @@ def main():
     p.add_argument("--scene", default="exp1_blocks", help="the arena of the tour (default exp1_blocks, 4 places)")
     p.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated, of {', '.join(PARTS)}")
     p.add_argument("--baseline", default=BASELINE, help=f"git ref measured as the baseline (default {BASELINE})")
+    p.add_argument("--baseline-tree", default=None, help="a checkout of the baseline to measure instead of --baseline "
+                   "(where there is no git history, e.g. a copy of the tree)")
     p.add_argument("--no-baseline", action="store_true", help="measure this tree only")
     p.add_argument("--no-stages", action="store_true", help="skip the sweep's stages cold and warm")
     p.add_argument("--json", default=None, help="write the rows here")
@@ -171,7 +173,8 @@ def main():
 
     device = f"{jax.devices()[0].device_kind} ({jax.default_backend()})"
     print(f"# bench_compile: {args.seeds} seeds, the tour in {args.scene}, {device}, jax {jax.__version__}", flush=True)
-    base = None if args.no_baseline else worktree(args.baseline)
+    own = args.baseline_tree is not None
+    base = None if args.no_baseline else pathlib.Path(args.baseline_tree).resolve() if own else worktree(args.baseline)
     rows = []
     try:
         jobs = [(part, "this tree", ROOT) for part in parts]
@@ -194,7 +197,7 @@ def main():
                         print(f"  {who:18s} {row['part']:16s} trace {row['trace_s']:6.1f}  compile {row['compile_s']:6.1f}",
                               flush=True)
     finally:
-        if base is not None:
+        if base is not None and not own:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], capture_output=True)
     print_table(rows, args.baseline)
     if args.json:
@@ -205,7 +208,7 @@ def main():
 
 def print_table(rows: list[dict], baseline: str) -> None:
     base = {r["part"]: r for r in rows if r["tree"] != "this tree"}
-    print(f"\n| part | tree | trace s | lower s | compile s | total s | × baseline | ops | MB | run s |")
+    print("\n| part | tree | trace s | lower s | compile s | total s | × baseline | ops | MB | run s |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         total = r["trace_s"] + r["lower_s"] + r["compile_s"]

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax import encoder as encoder_lib
-from soiam_jax import assoc, features, learner, localize, memory, metrics, navigate, navigators, symbols
+from soiam_jax import assoc, batching, features, learner, localize, memory, metrics, navigate, navigators, symbols
 from soiam_jax import views as views_lib
 from soiam_jax.config import Config
 from soiam_jax.navigators import perception, repeat, viewmap
@@ -153,8 +153,8 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
             return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
-        _, (images, poses, actions) = jax.lax.scan(move, (s, jnp.float32(0.0), jnp.bool_(False)),
-                                                jax.random.split(k_moves, moves))
+        start = batching.like_key((s, jnp.float32(0.0), jnp.bool_(False)), k_moves)
+        _, (images, poses, actions) = jax.lax.scan(move, start, jax.random.split(k_moves, moves))
         return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
     _, (images, poses, actions) = jax.lax.scan(leg, None, (jax.random.split(key, legs), jnp.arange(legs)))
@@ -209,7 +209,8 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
         st, _ = jax.lax.scan(move, st, (images[1:], centre[:-1], centre[1:], actions, keys[1:]))
         return st, None
 
-    state, _ = jax.lax.scan(leg, state, (seen.images, centres, seen.actions, jax.random.split(key, legs)))
+    state, _ = jax.lax.scan(leg, batching.like_key(state, key),
+                            (seen.images, centres, seen.actions, jax.random.split(key, legs)))
     moves = n - 1
     move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
     trace = Trace(poses=seen.poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,

@@ -59,7 +59,7 @@ def _learn_places(params: memory.Params, places: memory.MemoryState, table: asso
         new, _ = memory.step(params, mem, x)
         return (new, died | (mem.alive & ~new.alive)), None
 
-    (after, died), _ = jax.lax.scan(body, (places, jnp.zeros_like(places.alive)), windows)
+    (after, died), _ = jax.lax.scan(body, (places, places.alive & False), windows)  # batched like places
     table = assoc_lib.repoint_places(table, assoc_lib.repoint_map(places, after, died))
     return after, table
 

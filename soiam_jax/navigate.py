@@ -23,7 +23,7 @@ import typing
 import jax
 import jax.numpy as jnp
 
-from soiam_jax import graph
+from soiam_jax import batching, graph
 from soiam_jax.memory import _pytree_dataclass
 from soiam_jax.navigators.base import (LOST, NO_PATH, OUT_OF_MOVES, OUTCOMES, REACHED, RUNNING,  # noqa: F401
                                        Navigator)
@@ -89,7 +89,7 @@ def run(world: env.World, navigator: Navigator, state: env.EnvState, key: Array,
 
     base0 = baseline.init() if baseline is not None else ()
     nav0 = navigator.init(jax.random.fold_in(key, 1))
-    (_, nav, base, base_carry), rec = jax.lax.scan(body, (state, nav0, state, base0),
+    (_, nav, base, base_carry), rec = jax.lax.scan(body, batching.like_key((state, nav0, state, base0), key),
                                                    (jax.random.split(key, max_moves + 1), jnp.arange(max_moves + 1)))
     base_success = (baseline.success(base_carry, env.pose(world, base)) if baseline is not None
                     else jnp.bool_(False))

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import os
 import pathlib
 import pickle
@@ -46,13 +45,20 @@ def cache_dir() -> pathlib.Path:
     return pathlib.Path(os.environ.get(CACHE_ENV, str(pathlib.Path.home() / ".cache" / "soiam_jax")))
 
 
-def enable_cache(min_compile_seconds: float = 1.0) -> pathlib.Path:
+def enable_cache(min_compile_seconds: float = 1.0, max_bytes: int = 8 << 30) -> pathlib.Path:
     """Turn on XLA's persistent compilation cache in `cache_dir()/xla`; returns the folder.
-    Programs that compile faster than `min_compile_seconds` are not stored."""
+    Programs that compile faster than `min_compile_seconds` are not stored. With a size
+    bound (`max_bytes`, least recently used entries go first) JAX locks the folder
+    (filelock) around every read and write, so processes may share it."""
     folder = cache_dir() / "xla"
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", min_compile_seconds)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    try:
+        import filelock  # noqa: F401
+        jax.config.update("jax_compilation_cache_max_size", max_bytes)
+    except ImportError:
+        pass
     return folder
 
 

@@ -51,15 +51,22 @@ TINY_SEEDS = 4
 
 
 def sweep_env(cache, devices=1):
-    """A sweep subprocess's environment: CPU, `devices` host devices, compiled programs cached in `cache`."""
+    """A sweep subprocess's environment: CPU, `devices` host devices, programs cached in `cache`."""
     env = dict(os.environ, SOIAM_JAX_CACHE=str(cache), JAX_PLATFORMS="cpu")
     env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
     return env
 
 
+# One cache folder for every process of the suite (the library's, `soiam_jax.programs.cache_dir`):
+# nothing compiled twice across the two workers, the sweep subprocesses and a later run.
+from soiam_jax import programs  # noqa: E402
+
+programs.enable_cache()
+
+
 @pytest.fixture(scope="session")
-def sweep_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("xla-cache")
+def sweep_cache():
+    return programs.cache_dir()
 
 
 @pytest.fixture(scope="session")

@@ -116,6 +116,20 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
     np.testing.assert_allclose(np.asarray(loaded["trace"].poses[0, :2]), [0.0, 0.0], atol=0.03)
 
 
+def test_a_second_run_loads_its_programs_and_gives_the_same_rows(tmp_path, sweep_cache, tiny_sweep):
+    """The tiny sweep again in a new process: both stages come from the export cache (no
+    tracing), XLA's executables from its persistent cache, and every row is the first run's."""
+    again = tmp_path / "again"
+    done = subprocess.run(SWEEP + TINY + ["--seeds", str(TINY_SEEDS), "--chunk", "1", "--out", str(again)],
+                          capture_output=True, text=True, env=sweep_env(sweep_cache), timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    timing = json.loads((again / "results.json").read_text())["timing"]
+    assert timing["programs"] == "loaded", timing
+    assert _rows(again) == _rows(tiny_sweep)
+    assert json.loads((again / "results.json").read_text())["per_task"] == \
+        json.loads((tiny_sweep / "results.json").read_text())["per_task"]
+
+
 @pytest.mark.parametrize("args, message", [
     (["--protocol", "tour"], "learns in one phase: run it with scripts/sweep.py"),
     (["--seeds", "0"], "--seeds must be at least 1"),

@@ -18,7 +18,8 @@ import pathlib
 import threading
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
+from soiam_jax.programs import source_fingerprint
+
 
 _REGISTERED: set = set()
 
@@ -66,33 +67,6 @@ def _register_names(names) -> None:
         _REGISTERED.add(name)
 
 
-def source_fingerprint() -> str:
-    """Hash of everything a program depends on: the library (this module included), the
-    scenes, the versions and the XLA flags."""
-    import hashlib
-    import jax
-
-    h = hashlib.sha256()
-    host_only = {"animate.py", "plot.py", "stats.py", "sweep.py", "checkpoint.py"}  # never inside a program
-    for folder, pattern in ((ROOT / "soiam_jax", "**/*.py"), (ROOT / "scenes", "**/*")):
-        for path in sorted(folder.glob(pattern)):
-            rel = path.relative_to(ROOT)
-            if not path.is_file() or (folder.name == "soiam_jax" and (
-                    path.name in host_only or (rel.parts[1] == "report" and path.name != "programs.py"))):
-                continue
-            h.update(str(rel).encode())
-            h.update(path.read_bytes())
-    import importlib.metadata as md
-    for name in ("jax", "jaxlib", "mujoco", "mujoco-mjx"):
-        try:
-            h.update(f"{name}={md.version(name)}".encode())
-        except md.PackageNotFoundError:
-            pass
-    h.update(jax.default_backend().encode())
-    h.update(os.environ.get("XLA_FLAGS", "").encode())
-    return h.hexdigest()
-
-
 class Units:
     """Every program of the run: traced on the main thread, compiled in a thread pool.
 
@@ -114,7 +88,7 @@ class Units:
             try:
                 import flatbuffers  # noqa: F401
                 cache.mkdir(parents=True, exist_ok=True)
-                self.fingerprint = source_fingerprint()
+                self.fingerprint = source_fingerprint()  # the library's (soiam_jax.programs)
             except (ImportError, OSError) as error:
                 print(f"  (no export cache: {error}; every program is traced)", flush=True)
                 self.cache = None
