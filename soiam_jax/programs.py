@@ -45,20 +45,15 @@ def cache_dir() -> pathlib.Path:
     return pathlib.Path(os.environ.get(CACHE_ENV, str(pathlib.Path.home() / ".cache" / "soiam_jax")))
 
 
-def enable_cache(min_compile_seconds: float = 1.0, max_bytes: int = 8 << 30) -> pathlib.Path:
+def enable_cache(min_compile_seconds: float = 1.0) -> pathlib.Path:
     """Turn on XLA's persistent compilation cache in `cache_dir()/xla`; returns the folder.
-    Programs that compile faster than `min_compile_seconds` are not stored. With a size
-    bound (`max_bytes`, least recently used entries go first) JAX locks the folder
-    (filelock) around every read and write, so processes may share it."""
+    Programs that compile faster than `min_compile_seconds` are not stored. Processes may
+    share the folder: an entry's name is a hash of its program, and an entry read while
+    another process still writes it fails to load with a warning and is compiled again."""
     folder = cache_dir() / "xla"
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", min_compile_seconds)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
-    try:
-        import filelock  # noqa: F401
-        jax.config.update("jax_compilation_cache_max_size", max_bytes)
-    except ImportError:
-        pass
     return folder
 
 
@@ -101,7 +96,7 @@ def _specs(leaves) -> list:
 def program_key(name: str, ident: str, specs) -> str:
     """The cache key of program `name` closing over `ident` (with its arguments' static
     structure) at argument shapes `specs`, under the sources and versions."""
-    shapes = str([(a.shape, str(a.dtype)) for a in specs])
+    shapes = str([(a.shape, str(a.dtype), str(a.sharding)) for a in specs])
     digest = hashlib.sha256("|".join([source_fingerprint(), name, ident, shapes]).encode())
     return f"{name}-{digest.hexdigest()[:24]}"
 
@@ -172,11 +167,12 @@ def build(name: str, fn: typing.Callable, args: tuple, ident: str = "", export: 
     """Compile `fn(*args)` (a Python function of pytrees that closes over no array that
     varies) at `args` (arrays or ShapeDtypeStructs). `ident` names what `fn` closes over
     (e.g. `repr(config)`): programs of equal name, ident, argument structure and shapes
-    are one program. With `export` (default: on one device, where jax.export's serializer
+    are one program. With `export` (default: where jax.export's serializer
     is installed) the traced program is kept in `cache_dir()/programs`; otherwise it is
-    traced each time. `count` also counts the lowered program's operations."""
+    traced each time. On several devices the arguments' shardings are part of the
+    program. `count` also counts the lowered program's operations."""
     if export is None:
-        export = jax.device_count() == 1 and _has_flatbuffers()
+        export = _has_flatbuffers()
     leaves, in_tree = _leaves(args)
     specs = _specs(leaves)
     box = {}

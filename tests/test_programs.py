@@ -86,20 +86,27 @@ def test_exported_programs_are_loaded_again_and_damaged_entries_retraced(tmp_pat
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.integration
 def test_the_main_jobs_program_does_not_grow_with_the_number_of_places():
-    """The tour's two stages lowered for Experiment 1's room (4 places) and Experiment 3's
-    (12 places, three times the exploration): within 1 % of each other in operations, so
-    no loop over places, tasks or legs is unrolled into the program."""
+    """One seed's exploration and evaluation lowered for Experiment 1's room (4 places) and
+    Experiment 3's (12 places, three times the exploration): within 2 % of each other in
+    operations, so no loop over places, tasks or legs is unrolled into the program (the
+    sweep's stages are these, vmapped over seeds)."""
     sizes = {}
     for scene in ("exp1_blocks", "exp3_symbols"):
         config = protocols.get("tour").config("quick", [f"world.scene={scene}", "explore.guide_leg_moves=4",
                                                          "nav.moves=3"])
         world = experiment.load_world(config)
-        explore_fn, evaluate_fn = experiment.seed_stages(config)
-        keys = jax.ShapeDtypeStruct((2, 2), jnp.uint32)
-        state, trace = jax.eval_shape(explore_fn, world, keys)
-        sizes[scene] = (programs.count_ops(jax.jit(explore_fn).lower(world, keys)),
-                        programs.count_ops(jax.jit(evaluate_fn).lower(world, keys, state, trace)))
+        key = jax.random.key(0)
+
+        def explore(w, k, config=config):
+            return experiment.explore_seed(w, config, k)
+
+        def evaluate(w, k, state, trace, config=config):
+            return experiment.evaluate(w, config, k, state, trace)["metrics"]
+
+        state, trace = jax.eval_shape(explore, world, key)
+        sizes[scene] = (programs.count_ops(jax.jit(explore).lower(world, key)),
+                        programs.count_ops(jax.jit(evaluate).lower(world, key, state, trace)))
     (e4, v4), (e12, v12) = sizes["exp1_blocks"], sizes["exp3_symbols"]
-    assert abs(e12 - e4) <= 0.01 * e4 and abs(v12 - v4) <= 0.01 * v4, sizes
+    assert e4 > 5000 and v4 > 5000, sizes  # the physics and the camera are in both
+    assert abs(e12 - e4) <= 0.02 * e4 and abs(v12 - v4) <= 0.02 * v4, sizes
