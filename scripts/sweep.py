@@ -75,10 +75,7 @@ def build(args):
     if args.chunk < 1:
         raise ValueError(f"--chunk must be at least 1, got {args.chunk}")
     out = pathlib.Path(args.out or ROOT / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
-    world = experiment.load_world(config)  # scene errors before any compilation
-    config.tasks_for(world)
-    if config.explore.policy == "guide":
-        config.guide_plan(world)
+    experiment.check(config, experiment.load_world(config))  # scene, task and guide errors before any compilation
     from soiam_jax import sweep
     sweep.check_out_dir(out, resume=False)
     return config, seeds, out, args.chunk, args.seed, False

@@ -16,7 +16,9 @@ cache alone still traces and lowers it (tens of seconds) to find its entry. So:
 
 The world (`soiam_jax.world.env.World`) is an argument, not a constant: arenas of one
 structure (geom types, number of places, textures of one size) share one program.
-Writes are atomic (a temporary file renamed), so two test workers may share the folder.
+Beside each exported program its output structure is kept (a pickled treedef of the
+library's classes). Writes are atomic (a temporary file renamed), so two test workers may
+share the folder.
 """
 
 from __future__ import annotations
@@ -35,7 +37,6 @@ import jax.numpy as jnp
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 CACHE_ENV = "SOIAM_JAX_CACHE"
 _HOST_ONLY = {"animate.py", "plot.py", "stats.py", "sweep.py", "checkpoint.py", "programs.py"}  # never traced
-_REGISTERED: set = set()
 _FINGERPRINT: dict = {}
 
 
