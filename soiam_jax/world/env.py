@@ -90,7 +90,12 @@ def _site_pose(model, site):
 
 
 def scene_path(scene: str | pathlib.Path) -> pathlib.Path:
-    """The MJCF file of a scene name (a file in scenes/) or path; ValueError if missing."""
+    """The MJCF file of a scene name (a file in scenes/, or `procedural:<split>:<index>`, an
+    arena of `soiam_jax.world.procedural` written on first use) or path; ValueError if missing."""
+    if str(scene).startswith("procedural:"):
+        from soiam_jax.world import procedural
+
+        return procedural.scene_file(str(scene))
     path = pathlib.Path(scene)
     if not path.suffix:
         path = SCENES / f"{scene}.xml"
@@ -132,10 +137,22 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
     root = int(model.jnt_qposadr[model.joint("epuck_root").id])
     spec = camera.make_camera(model, texture_filter=options.pop("texture_filter", "nearest"))
     spawns = spawns or ((0.0, 0.0, 0.0),)
-    return World(model=model, mx=mjx.put_model(model), camera=spec, places=places, spawns=spawns, root=root,
+    return World(model=model, mx=_shareable(model, mjx.put_model(model)), camera=spec, places=places, spawns=spawns, root=root,
                  timestep=float(model.opt.timestep), words=tuple(places),
                  sites=jnp.asarray([places[w] for w in places], jnp.float32),
                  spawn_poses=jnp.asarray(spawns, jnp.float32), **options)
+
+
+def _shareable(model: mujoco.MjModel, mx: mjx.Model) -> mjx.Model:
+    """`mx` with two host arrays that MJX keeps static, and nothing here reads in a program,
+    set to zeros: the texels (the camera samples its own tables, `camera.make_camera`) and,
+    in a model without heightfields, the heightfield bounds (geom radii). Otherwise arenas
+    of one structure with other posters or box sizes would trace to other programs."""
+    mx = mx.replace(tex_data=np.zeros_like(np.asarray(mx.tex_data)))
+    impl = getattr(mx, "_impl", None)
+    if model.nhfield == 0 and impl is not None and hasattr(impl, "geom_rbound_hfield"):
+        mx = mx.replace(_impl=impl.replace(geom_rbound_hfield=np.zeros_like(impl.geom_rbound_hfield)))
+    return mx
 
 
 def _with_pose(world: World, data: mjx.Data, x, y, yaw) -> mjx.Data:

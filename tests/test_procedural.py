@@ -1,0 +1,146 @@
+"""The procedural arena family and the train/test split: keys reproduce their arena, the
+splits never share an arena or a poster, every arena loads in MuJoCo with each block in
+view of its place and every place reachable (checked on the compiled MuJoCo model, apart
+from the generator's own checks), and arenas with the same number of places share one
+compiled program."""
+
+import subprocess
+import sys
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from soiam_jax import splits
+from soiam_jax.world import env, procedural, textures
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+KEYS = [splits.TRAIN.arena_key(i) for i in range(20)] + [splits.TEST.arena_key(i) for i in range(20)]
+
+
+@pytest.fixture(scope="module")
+def arenas():
+    return {key: procedural.sample(key) for key in KEYS}
+
+
+def test_a_key_gives_the_same_arena_and_posters_every_time(arenas):
+    key = KEYS[3]
+    again = procedural.sample(key)
+    assert again == arenas[key]
+    assert procedural.mjcf(again) == procedural.mjcf(arenas[key])
+    assert textures.png(textures.poster(again.wall_poster)) == textures.png(textures.poster(arenas[key].wall_poster))
+    assert procedural.sample(KEYS[4]) != arenas[key]
+
+
+def test_the_splits_share_no_arena_and_no_poster(arenas):
+    assert not set(splits.TRAIN.arenas) & set(range(splits.TEST.arenas.start, splits.TEST.arenas.start + 10))
+    assert splits.TRAIN.arenas.stop <= splits.TEST.arenas.start
+    assert splits.TRAIN.textures.stop <= splits.TEST.textures.start
+    for key, arena in arenas.items():
+        pool = splits.get(splits.of_arena(key)).textures
+        used = [arena.wall_poster] + [b.poster for b in arena.blocks]
+        assert all(p in pool for p in used) and len(set(used)) == len(used)
+    with pytest.raises(ValueError, match="not in the train split"):
+        splits.check("train", arena=splits.TEST.arena_key(0))
+    with pytest.raises(ValueError, match="not in the test split"):
+        splits.check("test", seed=5)
+    with pytest.raises(ValueError, match="unknown split"):
+        splits.get("validation")
+
+
+def test_the_family_spans_its_ranges(arenas):
+    sizes = np.array([(a.width, a.depth) for a in arenas.values()])
+    assert procedural.ROOM[0] <= sizes.min() and sizes.max() <= procedural.ROOM[1]
+    assert sizes.max() - sizes.min() > 0.8
+    counts = {len(a.places) for a in arenas.values()}
+    assert counts == set(range(procedural.PLACES[0], procedural.PLACES[1] + 1))
+    assert {procedural.MAX_OBSTACLES - a.parked for a in arenas.values()} == set(range(procedural.MAX_OBSTACLES + 1))
+    assert all(procedural.problems(a) == [] for a in arenas.values())
+
+
+def _boxes(model):
+    """(x, y, hx, hy) of every wall, block and obstacle geom of a compiled model."""
+    ids = [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and model.geom_contype[g] == 2]
+    return [(*model.geom_pos[g][:2], *model.geom_size[g][:2]) for g in ids]
+
+
+def test_every_arena_loads_with_its_blocks_in_view_and_its_places_reachable(arenas, tmp_path):
+    """Checked on the MuJoCo model itself: a ray from each place at the camera's height
+    along its heading hits that place's block first, and a flood fill of the room's free
+    cells (from the model's boxes, scipy's labelling) joins the spawn to every place."""
+    for key, arena in arenas.items():
+        path = procedural.write(arena, tmp_path / str(key))
+        model = mujoco.MjModel.from_xml_path(str(path))
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        robot = model.body("epuck").id
+        places = {model.site(i).name[6:]: i for i in range(model.nsite) if model.site(i).name.startswith("place_")}
+        assert list(places) == [w for w, *_ in arena.places]
+        step = 0.01
+        xs = np.arange(-arena.width / 2 + step / 2, arena.width / 2, step)
+        ys = np.arange(-arena.depth / 2 + step / 2, arena.depth / 2, step)
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        near = np.full(gx.shape, np.inf)
+        for x, y, hx, hy in _boxes(model):
+            near = np.minimum(near, np.hypot(np.maximum(np.abs(gx - x) - hx, 0), np.maximum(np.abs(gy - y) - hy, 0)))
+        labels, _ = ndimage.label(near > procedural.ROBOT_RADIUS + 0.005)
+        cell = lambda x, y: labels[int(np.argmin(np.abs(xs - x))), int(np.argmin(np.abs(ys - y)))]
+        spawn = model.site("spawn_start").pos
+        assert cell(*spawn[:2]) > 0, key
+        for word, site in places.items():
+            x, y = model.site_pos[site][:2]
+            w, _, _, z = model.site_quat[site]
+            yaw = 2 * np.arctan2(z, w)
+            hit = np.zeros(1, np.int32)
+            distance = mujoco.mj_ray(model, data, np.array([x, y, 0.028]), np.array([np.cos(yaw), np.sin(yaw), 0.0]),
+                                     None, 1, robot, hit)
+            assert model.geom(hit[0]).name == f"block_{word}", (key, word)
+            assert 0.1 < distance < 0.25, (key, word, distance)
+            assert cell(x, y) == cell(*spawn[:2]), (key, word)
+
+
+def test_arenas_with_as_many_places_share_one_compiled_program(arenas, tmp_path):
+    by_count = {}
+    for key, arena in arenas.items():
+        by_count.setdefault(len(arena.places), []).append(key)
+    first, second = next(keys[:2] for keys in by_count.values() if len(keys) >= 2)
+    worlds = [env.load_world(procedural.write(arenas[k], tmp_path / str(k))) for k in (first, second)]
+    assert jax.tree.structure(worlds[0]) == jax.tree.structure(worlds[1])
+    traces = []
+
+    def look(world, key):
+        traces.append(1)
+        return env.observe(world, env.reset_at(world, key, world.sites[0]), key)
+
+    program = jax.jit(look)
+    images = [program(w, jax.random.key(0)) for w in worlds]
+    assert len(traces) == 1 and program._cache_size() == 1
+    assert not np.array_equal(np.asarray(images[0]), np.asarray(images[1]))
+
+
+def test_scene_names_load_a_splits_arena_from_the_cache_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("SOIAM_JAX_CACHE", str(tmp_path))
+    world = env.load_world("procedural:test:2")
+    arena = procedural.sample(splits.TEST.arena_key(2))
+    assert world.words == tuple(w for w, *_ in arena.places)
+    np.testing.assert_allclose(np.asarray(world.sites), [p[1:] for p in arena.places], atol=1e-5)
+    assert (tmp_path / "arenas" / f"test-{arena.key}" / "arena.xml").exists()
+    for bad in ("procedural:test", "procedural:dev:1", "procedural:test:x"):
+        with pytest.raises(ValueError):
+            env.load_world(bad)
+
+
+def test_make_arena_writes_the_scene_and_its_picture(tmp_path):
+    out = tmp_path / "a"
+    done = subprocess.run([sys.executable, str(ROOT / "scripts" / "make_arena.py"), "--index", "1", "--out", str(out),
+                           "--no-views"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (out / "arena.xml").exists() and (out / "top.png").stat().st_size > 10_000
+    assert mujoco.MjModel.from_xml_path(str(out / "arena.xml")).ngeom > 10
+    bad = subprocess.run([sys.executable, str(ROOT / "scripts" / "make_arena.py"), "--split", "dev", "--index", "1"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert bad.returncode == 2 and "unknown split" in bad.stderr
