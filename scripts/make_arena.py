@@ -6,7 +6,7 @@
 writes into `--out` (default `arena_<split>_<index>`): `arena.xml` and its posters (PNG;
 the file loads in MuJoCo as any scene: `python -m mujoco.viewer --mjcf arena_train_5/arena.xml`),
 `top.png` (the room from above: walls, obstacles, blocks with their posters, each place's
-view direction and word, the spawn and the cells reachable from it) and `views.png` (the
+view direction and word, the spawn, the cells reachable from it and the guide's routes) and `views.png` (the
 robot's 40x40 camera image standing at each place).
 """
 
@@ -46,7 +46,7 @@ def main(argv=None):
     print(f"arena {split.name} {args.index} (key {key}): {arena.width} x {arena.depth} m, "
           f"{len(arena.places)} places ({', '.join(w for w, *_ in arena.places)}), "
           f"{procedural.MAX_OBSTACLES - arena.parked} obstacles -> {path}")
-    draw_top(arena, out / "top.png")
+    draw_top(arena, out / "top.png", path)
     print(f"  {out / 'top.png'}")
     if not args.no_views:
         draw_views(arena, path, out / "views.png")
@@ -54,7 +54,7 @@ def main(argv=None):
     return 0
 
 
-def draw_top(arena, file):
+def draw_top(arena, file, mjcf=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,13 +75,20 @@ def draw_top(arena, file):
         ax.arrow(x, y, 0.06 * np.cos(yaw), 0.06 * np.sin(yaw), width=0.008, color="tab:blue")
         ax.annotate(word, (x, y), textcoords="offset points", xytext=(4, -10), fontsize=8, color="tab:blue")
     sx, sy, _ = arena.spawn
+    if mjcf is not None:  # the guide's routes from the spawn (soiam_jax.world.routes)
+        import mujoco
+
+        from soiam_jax.world import routes
+
+        for route in routes.plan(mujoco.MjModel.from_xml_path(str(mjcf)), (sx, sy), [p[1:3] for p in arena.places]):
+            ax.plot([sx] + list(route[:, 0]), [sy] + list(route[:, 1]), "--", color="tab:orange", lw=1)
     ax.plot(sx, sy, "*", color="tab:red", ms=12)
     ax.annotate("spawn", (sx, sy), textcoords="offset points", xytext=(6, 4), fontsize=8, color="tab:red")
     m = procedural.WALL_HALF[0] * 2
     ax.set_xlim(-arena.width / 2 - m, arena.width / 2 + m)
     ax.set_ylim(-arena.depth / 2 - m, arena.depth / 2 + m)
     ax.set_aspect("equal")
-    ax.set_title(f"arena {arena.key} ({arena.split}): {arena.width} x {arena.depth} m; green: reachable", fontsize=9)
+    ax.set_title(f"arena {arena.key} ({arena.split}): {arena.width} x {arena.depth} m; green: reachable; dashed: the guide's routes", fontsize=9)
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)

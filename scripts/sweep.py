@@ -31,7 +31,7 @@ def parse(argv):
                    f"{DEFAULT_PROTOCOL} (the default), exp1, exp3, exp4, exp4_oracle")
     p.add_argument("--navigator", default=None, choices=("repeat", "paper"),
                    help="the navigator (nav.navigator): the repeat navigator or the paper's (default: the protocol's)")
-    p.add_argument("--scene", default=None, help="a scene name from scenes/ or an MJCF path (default exp1_blocks)")
+    p.add_argument("--scene", default=None, help="a scene name from scenes/, procedural:<split>:<index> (soiam_jax.world.procedural) or an MJCF path (default exp1_blocks)")
     p.add_argument("--explore-steps", type=int, default=None, help="exploration moves per seed")
     p.add_argument("--tasks", default=None, help="navigation tasks per seed, 'start>goal,...' (start: spawn, a place "
                    "or train:K; goal: a place or train:K)")

@@ -34,6 +34,7 @@ from soiam_jax.navigators import perception, repeat, viewmap
 from soiam_jax.world import env, policies
 
 Array = jax.Array
+WAYPOINT_REACH = 0.06  # m: the guide passes a waypoint on its route this close (about one move)
 
 __all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run", "run_navigators",
            "load_world", "navigation_world", "learner_params", "init_state", "goal_places", "check", "seed_stages"]
@@ -97,18 +98,22 @@ class Trace:
 def rollout(world: env.World, config: Config, key: Array) -> Rollout:
     """Drive the exploration (Sec. 5.2; Experiment 4's guide with `policy="guide"`) and
     take its images. The random walk is one leg from the spawn site; the guide runs legs of
-    `guide_leg_moves` moves, each from the centre with a random heading, to the guide
-    targets in turn, turning clockwise for odd-numbered targets (Table 2). Neither policy
+    `guide_leg_moves` moves, each from the spawn with a random heading, to the guide
+    targets in turn along its route round the boxes in the way (`world.routes`), turning
+    clockwise for odd-numbered targets (Table 2). Neither policy
     reads the memory, so driving first and learning after (`learn`) gives the same
     memories as interleaving the two."""
     if config.explore.policy == "random":
         legs, moves = 1, config.explore.moves
         targets, headings = jnp.zeros((1, 2), jnp.float32), jnp.zeros(1, jnp.float32)
+        ways = jnp.zeros((1, 1, 2), jnp.float32)
     else:
         legs, moves = config.explore.moves // config.explore.guide_leg_moves, config.explore.guide_leg_moves
         words = config.guide_plan(world)
-        plan = world.sites[jnp.asarray([world.words.index(w) for w in words])]
+        order = jnp.asarray([world.words.index(w) for w in words])
+        plan = world.sites[order]
         targets, headings = plan[:, :2], plan[:, 2]
+        ways = world.routes[order]  # [T, W, 2]: around the boxes in the way, ending at the place
 
     wanders = config.explore.policy == "random" and config.explore.walk == "wander"
 
@@ -117,6 +122,7 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         k_reset, k_obs, k_moves = jax.random.split(k, 3)
         target = targets[index % targets.shape[0]]
         heading = headings[index % targets.shape[0]]
+        route = ways[index % targets.shape[0]]
         clockwise = (index % targets.shape[0]) % 2 == 0  # targets 1, 3, ... (1-based) are odd
         s = env.reset(world, k_reset, random_yaw=not config.explore.guide_dock)
         # From a dock the legs' turns around would coincide: the first spin move is a random part
@@ -124,16 +130,20 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         first_spin = jax.random.uniform(jax.random.fold_in(k_reset, 1), (), minval=0.1, maxval=1.0) if config.explore.guide_dock else 1.0
 
         def move(carry, k):
-            s, turned, blocked = carry
+            s, turned, blocked, way = carry
             k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
+            # Past a waypoint (within about a move of it), the guide heads for the next one.
+            way = jnp.where((way < route.shape[0] - 1) & (jnp.linalg.norm(route[way] - pose[:2]) < WAYPOINT_REACH),
+                            way + 1, way)
             if wanders:
                 action = policies.wander_action(k_act, blocked, config.explore.wander_steer)
             elif config.explore.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
-                action = policies.guide_action(pose, target, clockwise, arrive=config.explore.guide_arrive,
-                                               max_spin=config.explore.guide_spin)
+                action = policies.guide_action(pose, route[way], clockwise, arrive=config.explore.guide_arrive,
+                                               max_spin=config.explore.guide_spin,
+                                               shortest=jnp.any(route[way] != target))
                 if config.explore.guide_face_place:  # arrived: face the place the way its site does
                     arrived = jnp.linalg.norm(target - pose[:2]) < config.explore.guide_arrive
                     action = jnp.where(arrived, policies.face_action(pose, heading), action)
@@ -149,11 +159,11 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
             # Only the turn around counts: steering on the way no longer reopens it.
             circled = config.explore.policy == "guide" and config.explore.guide_turn_around
             carry = (s, turned + jnp.where(circled & (turned < 2 * jnp.pi), policies.turned(pose, after, clockwise), 0.0),
-                     blocked)
+                     blocked, way)
             return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
-        start = batching.like_key((s, jnp.float32(0.0), jnp.bool_(False)), k_moves)
+        start = batching.like_key((s, jnp.float32(0.0), jnp.bool_(False), jnp.int32(0)), k_moves)
         _, (images, poses, actions) = jax.lax.scan(move, start, jax.random.split(k_moves, moves))
         return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
@@ -416,7 +426,9 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         episode = navigate.run(world, navigator, start, k, baseline=baseline, perceive=perceive)
         if config.nav.navigator == "paper":  # its goal place is off the memory's map: lost before it starts
             episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
-        success, spl, driven = metrics.path_scores(episode.poses, target, radius)
+        declared = episode.outcome == navigate.REACHED
+        arrival = metrics.arrival_scores(declared, episode.poses, target, radius)
+        success, spl, driven = metrics.path_scores(episode.poses, target, radius, declared)
         toward = metrics.toward_goal(episode.poses[-1, :2], episode.poses[0, :2], target, sites[:, :2], radius)
         base_toward = metrics.toward_goal(episode.baseline_poses[-1, :2], episode.poses[0, :2], target,
                                           sites[:, :2], radius)
@@ -425,6 +437,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
                                                                   trace.poses)
         closest, visited = metrics.coverage(trace.poses, target, radius)
         return episode, dict(success=success, spl=spl, outcome=episode.outcome, moves=episode.moves,
+                             stopped_near=arrival["stopped_near"], false_arrival=arrival["false_arrival"],
                              replans=episode.replans, path_found=episode.first_plan.reachable,
                              plan_fragments=episode.first_plan.num_fragments, goal_cluster=goal,
                              path_length=driven, baseline_success=episode.baseline_success, toward_goal=toward,

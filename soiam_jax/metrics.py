@@ -1,8 +1,12 @@
 """Ground-truth scores of an evaluation: never the robot's belief, always the simulator's poses.
 
-- `success`: the robot ends within `success_radius` of the goal place's site. 0.1 m is a
-  quarter of the spacing of neighbouring places in the arenas (≥ 0.4 m), so a success can
-  never be standing at another place, and it is wider than the 0.02 m start jitter.
+- `success`: the navigator declares arrival (outcome REACHED) and the robot stands within
+  `success_radius` of the goal place's site. 0.1 m is a quarter of the spacing of
+  neighbouring places in the arenas (≥ 0.4 m), so a success can never be standing at
+  another place, and it is wider than the 0.02 m start jitter. A run that ends inside the
+  radius without declaring arrival is no success: it is counted as `stopped_near`.
+- `false_arrival`: the navigator declared arrival outside the radius: a confident wrong
+  answer, which a user would rather see as `no_path`.
 - `toward_goal`: the run ended on the goal's way (our reading of Table 2's "the times that a
   robot goes in the correct path", Sec. 5.6); looser than `success`.
 - `start_heading_error` / `start_position_error`: where the exploration image nearest (in
@@ -99,9 +103,19 @@ def toward_goal(final: Array, start: Array, target: Array, sites: Array, radius:
     return (d_goal <= radius) | ((d_goal <= 0.5 * jnp.linalg.norm(start - target)) & (d_goal < nearest_other))
 
 
-def path_scores(poses: Array, target: Array, radius: float) -> tuple[Array, Array, Array]:
-    """(success, spl, path length) of one run's true poses [M + 1, 3] against its goal (x, y)."""
+def arrival_scores(declared: Array, poses: Array, target: Array, radius: float) -> dict:
+    """`success`, `stopped_near` and `false_arrival` of one run: whether it `declared`
+    arrival, against whether its last true pose (of [M + 1, 3]) lies within `radius` of the goal."""
+    inside = jnp.linalg.norm(poses[-1, :2] - target) <= radius
+    return dict(success=declared & inside, stopped_near=~declared & inside, false_arrival=declared & ~inside)
+
+
+def path_scores(poses: Array, target: Array, radius: float, declared: Array | None = None) -> tuple[Array, Array, Array]:
+    """(success, spl, path length) of one run's true poses [M + 1, 3] against its goal (x, y):
+    success needs the run to end within `radius` and, given `declared`, to have declared arrival."""
     success = jnp.linalg.norm(poses[-1, :2] - target) <= radius
+    if declared is not None:
+        success = success & declared
     driven = jnp.sum(jnp.linalg.norm(jnp.diff(poses[:, :2], axis=0), axis=-1))
     shortest = jnp.linalg.norm(poses[0, :2] - target)
     spl = jnp.where(success, shortest / jnp.maximum(jnp.maximum(driven, shortest), 1e-6), 0.0)

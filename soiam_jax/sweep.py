@@ -29,7 +29,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from soiam_jax import checkpoint, experiment, memory, navigate, programs, stats
 from soiam_jax.world import env
 
-RATES = ("success", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
+RATES = ("success", "false_arrival", "stopped_near", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
 MEANS = ("spl", "recall_at_1", "place_clusters", "place_nodes", "action_clusters", "associations",
          "map_edges", "map_precision", "map_recall", "moves", "replans", "goal_coverage")
 
@@ -67,6 +67,8 @@ def seed_rows(metrics: dict, seeds: np.ndarray, seconds_per_seed: float) -> list
         row = {"seed": int(seed), "tasks": int(outcome.shape[0]),
                "successes": int(m["success"][i].sum()),
                "baseline_successes": int(m["baseline_success"][i].sum()),
+               "false_arrivals": int(m["false_arrival"][i].sum()),
+               "stopped_nears": int(m["stopped_near"][i].sum()),
                "paths_found": int(m["path_found"][i].sum()),
                "goals_visited": int(m["goal_visited"][i].sum()),
                "success_rate": float(m["success"][i].mean()),
@@ -86,7 +88,7 @@ def seed_rows(metrics: dict, seeds: np.ndarray, seconds_per_seed: float) -> list
     return rows
 
 
-PER_TASK = ("success", "baseline_success", "goal_visited", "spl")  # [seeds, tasks] kept per chunk
+PER_TASK = ("success", "false_arrival", "baseline_success", "goal_visited", "spl")  # [seeds, tasks] kept per chunk
 
 
 def task_values(metrics: dict) -> dict:
@@ -99,9 +101,11 @@ def summarize_tasks(tasks: list[str], values: dict) -> list[dict]:
     (`values`: `PER_TASK` name -> [seeds, tasks])."""
     out = []
     for t, task in enumerate(tasks):
-        col = {name: np.asarray(values[name])[:, t] for name in PER_TASK}
+        col = {name: np.asarray(values[name])[:, t] for name in PER_TASK if name in values}
         entry = {"task": task, "seeds": int(col["success"].size)}
-        for name in ("success", "baseline_success", "goal_visited"):
+        for name in ("success", "false_arrival", "baseline_success", "goal_visited"):
+            if name not in col:  # chunks written before a metric existed lack it
+                continue
             v = stats.wilson(int(col[name].sum()), col[name].size)
             entry[name] = {"value": v[0], "low": v[1], "high": v[2], "count": int(col[name].sum())}
         v = stats.mean_interval(col["spl"].tolist())
@@ -112,10 +116,11 @@ def summarize_tasks(tasks: list[str], values: dict) -> list[dict]:
 
 def format_tasks(per_task: list[dict]) -> str:
     """The per-task table the sweep prints under its summary."""
-    lines = [f"{'task':<28} {'success':>16} {'random walk':>16} {'goal visited':>16} {'SPL':>6}"]
+    lines = [f"{'task':<28} {'success':>16} {'false arrival':>16} {'random walk':>16} {'goal visited':>16} {'SPL':>6}"]
     for e in per_task:
         cell = lambda m: f"{m['count']}/{e['seeds']} {100 * m['value']:5.1f}%"
-        lines.append(f"{e['task']:<28} {cell(e['success']):>16} {cell(e['baseline_success']):>16} "
+        false = cell(e["false_arrival"]) if "false_arrival" in e else "-"
+        lines.append(f"{e['task']:<28} {cell(e['success']):>16} {false:>16} {cell(e['baseline_success']):>16} "
                      f"{cell(e['goal_visited']):>16} {e['spl']['value']:6.2f}")
     return "\n".join(lines)
 
@@ -125,7 +130,8 @@ def summarize(rows: list[dict]) -> dict:
     mean ± 1.96 s.e. over seeds for the rest."""
     out = {}
     trials = sum(r["tasks"] for r in rows)
-    for name, key in (("success", "successes"), ("baseline_success", "baseline_successes"),
+    for name, key in (("success", "successes"), ("false_arrival", "false_arrivals"), ("stopped_near", "stopped_nears"),
+                      ("baseline_success", "baseline_successes"),
                       ("path_found", "paths_found"), ("goal_visited", "goals_visited")):
         if all(key in r for r in rows):  # chunks written before a metric existed lack it
             out[name] = stats.wilson(sum(r[key] for r in rows), trials)
@@ -288,7 +294,7 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
         rows.extend(chunk["rows"])
         if "per_task" in chunk:  # chunks written before per-task values existed lack them
             for i, seed in enumerate(chunk["seeds"]):
-                by_seed[seed] = {name: chunk["per_task"][name][i] for name in PER_TASK}
+                by_seed[seed] = {name: chunk["per_task"][name][i] for name in PER_TASK if name in chunk["per_task"]}
     rows.sort(key=lambda r: r["seed"])
     seeds = [r["seed"] for r in rows]
     if seeds != list(range(meta["seeds"])):
@@ -299,7 +305,8 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
     if sorted(by_seed) == seeds:
         words = env.place_names(config.world.scene)
         per_task = summarize_tasks([f"{_end_label(a, words)}>{_end_label(b, words)}" for a, b in tasks],
-                                   {name: [by_seed[s][name] for s in seeds] for name in PER_TASK})
+                                   {name: [by_seed[s][name] for s in seeds] for name in PER_TASK
+                                    if all(name in by_seed[s] for s in seeds)})
     results = {"config": dataclasses.asdict(config), "tasks": names,
                "seeds": meta["seeds"], "chunk": meta["chunk"], "base_seed": meta["base_seed"],
                "versions": versions(), "device": device_info(), "timing": timing,

@@ -127,3 +127,19 @@ def test_toward_goal_on_the_symbols_arena():
     assert bool(metrics.toward_goal(jnp.asarray([0.30, 0.05]), near, goal, sites, 0.1))  # 0.07 away: a success
     assert not bool(metrics.toward_goal(jnp.asarray([0.36, 0.0]), near, goal, sites, 0.1))  # 0.11 away
     assert not bool(metrics.toward_goal(jnp.full(2, jnp.nan), start, goal, sites, 0.1))  # no baseline ran
+
+
+def test_success_needs_a_declared_arrival_inside_the_radius():
+    """Declared and inside: a success; inside without declaring: stopped near; declared
+    outside: a false arrival. SPL counts successes alone."""
+    goal = jnp.asarray([0.5, 0.0])
+    ends = {"inside": jnp.asarray([0.45, 0.0]), "outside": jnp.asarray([0.2, 0.0])}
+    for end, last in ends.items():
+        poses = jnp.asarray([[0.0, 0.0, 0.0], [last[0], last[1], 0.0]])
+        for declared in (True, False):
+            got = {k: bool(v) for k, v in metrics.arrival_scores(jnp.bool_(declared), poses, goal, 0.1).items()}
+            want = dict(success=declared and end == "inside", stopped_near=not declared and end == "inside",
+                        false_arrival=declared and end == "outside")
+            assert got == want, (end, declared)
+            success, spl, _ = metrics.path_scores(poses, goal, 0.1, jnp.bool_(declared))
+            assert bool(success) == want["success"] and (float(spl) > 0) == want["success"]

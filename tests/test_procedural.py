@@ -128,7 +128,7 @@ def test_scene_names_load_a_splits_arena_from_the_cache_folder(tmp_path, monkeyp
     arena = procedural.sample(splits.TEST.arena_key(2))
     assert world.words == tuple(w for w, *_ in arena.places)
     np.testing.assert_allclose(np.asarray(world.sites), [p[1:] for p in arena.places], atol=1e-5)
-    assert (tmp_path / "arenas" / f"test-{arena.key}" / "arena.xml").exists()
+    assert len(list((tmp_path / "arenas").glob(f"test-{arena.key}-*/arena.xml"))) == 1
     for bad in ("procedural:test", "procedural:dev:1", "procedural:test:x"):
         with pytest.raises(ValueError):
             env.load_world(bad)
@@ -144,3 +144,38 @@ def test_make_arena_writes_the_scene_and_its_picture(tmp_path):
     bad = subprocess.run([sys.executable, str(ROOT / "scripts" / "make_arena.py"), "--split", "dev", "--index", "1"],
                          capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode == 2 and "unknown split" in bad.stderr
+
+
+def test_the_guides_routes_go_round_every_box_and_end_at_the_place(arenas, tmp_path):
+    """Every segment of every route (from the spawn) keeps the robot's radius from every box
+    of the MuJoCo model and ends at its place; in Experiment 1's open room a route is the
+    straight line to the place (the guide of before)."""
+    from soiam_jax.world import routes
+
+    for key, arena in list(arenas.items())[::4]:
+        model = mujoco.MjModel.from_xml_path(str(procedural.write(arena, tmp_path / str(key))))
+        boxes = np.asarray(_boxes(model))
+        goals = np.asarray([p[1:3] for p in arena.places])
+        for goal, route in zip(goals, routes.plan(model, arena.spawn[:2], goals)):
+            np.testing.assert_allclose(route[-1], goal, atol=1e-5)
+            points = np.concatenate([np.asarray(arena.spawn[:2])[None], route])
+            t = np.linspace(0, 1, 50)[:, None]
+            for a, b in zip(points[:-1], points[1:]):
+                p = a + t * (b - a)
+                gap = np.min([np.hypot(np.maximum(np.abs(p[:, 0] - x) - hx, 0), np.maximum(np.abs(p[:, 1] - y) - hy, 0))
+                              for x, y, hx, hy in boxes], axis=0)
+                assert gap.min() > procedural.ROBOT_RADIUS, (key, a, b)
+    world = env.load_world("exp1_blocks")
+    np.testing.assert_array_equal(np.asarray(world.routes), np.repeat(np.asarray(world.sites)[:, None, :2], routes.WAYPOINTS, 1))
+
+
+def test_the_tours_budgets_grow_with_the_arena_and_keep_experiment_1s():
+    from soiam_jax import protocols
+
+    room = protocols.get("tour").config("full", [])
+    assert (room.explore.guide_leg_moves, room.nav.moves) == (32, 40)
+    sizes = {i: procedural.sample(splits.TRAIN.arena_key(i)) for i in range(12)}
+    big = max(sizes, key=lambda i: sizes[i].width * sizes[i].depth)
+    large = protocols.get("tour").config("full", [f"world.scene=procedural:train:{big}"])
+    assert large.explore.guide_leg_moves > 32 and large.nav.moves > 40
+    assert large.explore.moves == len(sizes[big].places) * large.explore.guide_leg_moves

@@ -14,7 +14,11 @@ import dataclasses
 import types
 import typing
 
+import numpy as np
+
 from soiam_jax.config import Config
+
+WHEEL_RADIUS = 0.02  # m, the e-puck's (scenes/epuck.xml)
 
 MODES = ("full", "quick")
 
@@ -61,8 +65,12 @@ class Protocol:
         tasks = self._tasks(mode)
         if tasks:
             values["eval.tasks"] = tasks
+        by_legs = mode in self.guide_legs and not any(o.partition("=")[0].strip() == "explore.moves" for o in overrides)
+        if by_legs:  # the moves follow from the legs below: none yet, so a longer leg passes the checks
+            values["explore.moves"] = 10 ** 6
         config = Config().replace(values).with_overrides(overrides)
-        if mode in self.guide_legs and not any(o.partition("=")[0].strip() == "explore.moves" for o in overrides):
+        config = fit_budgets(config)
+        if by_legs:
             legs = self.guide_legs[mode] or len(config.explore.guide_targets or self._places(config.world.scene))
             config = config.replace({"explore.moves": legs * config.explore.guide_leg_moves})
         return config
@@ -93,3 +101,28 @@ class Protocol:
             start, goal = symbols.parse_command(command, places)
             out.append(f"{start}>{goal}")
         return tuple(out)
+
+
+def fit_budgets(config: Config) -> Config:
+    """`config` with `explore.guide_leg_moves` and `nav.moves` raised to what the scene's
+    longest guide route needs (`routes.budgets`) where `explore.guide_leg_fit` /
+    `nav.moves_fit` ask for it; never lowered. Host-side, from the scene's MuJoCo model."""
+    if not (config.explore.guide_leg_fit or config.nav.moves_fit):
+        return config
+    import mujoco
+
+    from soiam_jax.world import env, routes
+
+    model = mujoco.MjModel.from_xml_path(str(env.scene_path(config.world.scene)))
+    names = [model.site(i).name for i in range(model.nsite)]
+    goals = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("place_")]
+    spawns = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("spawn_")] or [np.zeros(2)]
+    move = env.MAX_WHEEL_SPEED * WHEEL_RADIUS * config.world.action_seconds
+    leg, nav = routes.budgets(model, spawns[0], goals, move, config.explore.guide_spin)
+    changes = {}
+    if config.explore.guide_leg_fit and leg > config.explore.guide_leg_moves:
+        changes["explore.guide_leg_moves"] = leg
+    if config.nav.moves_fit and nav > config.nav.moves:
+        changes["nav.moves"] = nav
+    return config.replace(changes) if changes else config
+

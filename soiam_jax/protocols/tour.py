@@ -13,7 +13,7 @@ TOUR = Protocol(
     name="tour",
     title="Guided tour of every place, then each place by its image",
     section="Sec. 5.3 and 5.6 (a guided reading of Experiment 1)",
-    settings={"world.scene": "exp1_blocks", "explore.policy": "guide", "explore.guide_leg_moves": 32,
+    settings={"world.scene": "exp1_blocks", "explore.policy": "guide", "explore.guide_leg_moves": 32, "explore.guide_leg_fit": True, "nav.moves_fit": True,
               "explore.guide_turn_around": True, "explore.guide_spin": 0.2,
               "explore.guide_face_place": True, "memory.windows": 1,
               "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "nav.hypotheses": 4,

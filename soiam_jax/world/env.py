@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from soiam_jax.world import camera
+from soiam_jax.world import camera, routes
 
 Array = jax.Array
 SCENES = pathlib.Path(__file__).resolve().parent.parent.parent / "scenes"
@@ -33,7 +33,8 @@ class World:
     are leaves and the noise levels are leaves too; its structure (geom types, place words, the smoothing) is static,
     so a world can be a `jit` argument and arenas of one structure (and noise levels)
     share one compiled program. The C model and the `places`/`spawns` mappings are for the host: inside a
-    traced function they are None (use `sites`, `spawn_poses` and `words`)."""
+    traced function they are None (use `sites`, `spawn_poses` and `words`). `sites` and
+    `routes` are ground truth: for the guide and the scoring, never a navigator's input."""
 
     model: mujoco.MjModel | None
     mx: mjx.Model
@@ -50,6 +51,7 @@ class World:
     words: tuple = ()  # the place words, in file order (static)
     sites: Array | None = None  # [P, 3] (x, y, yaw) of each place's site, in `words` order
     spawn_poses: Array | None = None  # [K, 3] (x, y, yaw) of each spawn site
+    routes: Array | None = None  # [P, W, 2] the guide's waypoints from the first spawn to each place (`routes.plan`)
 
     @property
     def substeps(self) -> int:
@@ -60,7 +62,7 @@ class World:
         return self.sites[self.words.index(word)]
 
 
-_DATA = ("mx", "camera", "sites", "spawn_poses", "action_noise", "image_noise", "brightness")  # may vary per program call
+_DATA = ("mx", "camera", "sites", "spawn_poses", "routes", "action_noise", "image_noise", "brightness")  # may vary per program call
 _META = ("root", "action_seconds", "blur", "timestep", "words")  # the structure: fixed in a compiled program
 
 
@@ -137,10 +139,11 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
     root = int(model.jnt_qposadr[model.joint("epuck_root").id])
     spec = camera.make_camera(model, texture_filter=options.pop("texture_filter", "nearest"))
     spawns = spawns or ((0.0, 0.0, 0.0),)
+    guide = routes.plan(model, spawns[0][:2], [places[w][:2] for w in places])
     return World(model=model, mx=_shareable(model, mjx.put_model(model)), camera=spec, places=places, spawns=spawns, root=root,
                  timestep=float(model.opt.timestep), words=tuple(places),
                  sites=jnp.asarray([places[w] for w in places], jnp.float32),
-                 spawn_poses=jnp.asarray(spawns, jnp.float32), **options)
+                 spawn_poses=jnp.asarray(spawns, jnp.float32), routes=jnp.asarray(guide), **options)
 
 
 def _shareable(model: mujoco.MjModel, mx: mjx.Model) -> mjx.Model:

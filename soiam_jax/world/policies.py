@@ -49,7 +49,8 @@ def spin_action(clockwise: Array, speed: float) -> Array:
 
 
 def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0.08,
-                 facing: float = 0.15, turn_per_move: float = TURN_PER_MOVE, max_spin: float = 1.0) -> Array:
+                 facing: float = 0.15, turn_per_move: float = TURN_PER_MOVE, max_spin: float = 1.0,
+                 shortest: Array | bool = False) -> Array:
     """Experiment 4's guide: turn on the spot (clockwise for odd boxes, anticlockwise for
     even ones) until facing `target` (x, y), then drive to it, steering; stop within
     `arrive` metres. Uses the true pose: the guide is a person watching the robot.
@@ -58,9 +59,11 @@ def guide_action(pose: Array, target: Array, clockwise: Array, arrive: float = 0
     while driving corrects a little less than the heading error per move (a steer s turns
     about turn_per_move * s / (1 + |s|)): overshooting past `facing` on the far side would
     start another, almost full, turn in the guide's direction. `max_spin` caps the spin's
-    wheel speed (a fraction of full speed), so that turning views lie closer together."""
+    wheel speed (a fraction of full speed), so that turning views lie closer together.
+    With `shortest` (a waypoint on the way round a box, `routes`) it turns the shorter way."""
     delta = target - pose[:2]
     error = jnp.angle(jnp.exp(1j * (jnp.arctan2(delta[1], delta[0]) - pose[2])))
+    clockwise = jnp.where(shortest, error < 0, clockwise)
     # Remaining turn in the guide's direction (clockwise = negative yaw change).
     remaining = jnp.where(clockwise, jnp.mod(-error, 2 * jnp.pi), jnp.mod(error, 2 * jnp.pi))
     speed = jnp.clip(remaining / turn_per_move, 0.05, max_spin)

@@ -332,6 +332,18 @@ def write(arena: Arena, folder: str | os.PathLike) -> pathlib.Path:
     return folder / "arena.xml"
 
 
+def _generator_hash() -> str:
+    """A short hash of the generator's code (this module, the posters, the split): a cached
+    arena written by other code is never read back."""
+    import hashlib
+
+    here = pathlib.Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in (here / "procedural.py", here / "textures.py", here.parent / "splits.py"):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def parse_scene(scene: str) -> tuple[str, int]:
     """(split, key) of a scene name `procedural:<split>:<index>`; ValueError otherwise."""
     parts = str(scene).split(":")
@@ -343,10 +355,11 @@ def parse_scene(scene: str) -> tuple[str, int]:
 
 def scene_file(scene: str) -> pathlib.Path:
     """The MJCF file of `procedural:<split>:<index>`, written under the cache folder
-    (`soiam_jax.programs.cache_dir()/arenas`) the first time it is asked for."""
+    (`soiam_jax.programs.cache_dir()/arenas`, one folder per arena and generator version)
+    the first time it is asked for."""
     from soiam_jax import programs
 
     split, key = parse_scene(scene)
-    folder = programs.cache_dir() / "arenas" / f"{split}-{key}"
+    folder = programs.cache_dir() / "arenas" / f"{split}-{key}-{_generator_hash()}"
     path = folder / "arena.xml"
     return path if path.exists() else write(sample(key), folder)
