@@ -117,9 +117,9 @@ def _stages(config, world, keys) -> dict:
     programs.enable_cache(0.0)
     explore_fn, evaluate_fn = experiment.seed_stages(config)
     raw = jax.random.key_data(keys)
-    a = programs.build("sweep-explore", explore_fn, (world, raw), ident=repr(config))
+    a = programs.build("sweep-explore", explore_fn, (world, raw), ident=experiment.program_ident(config))
     state, trace = a(world, raw)
-    b = programs.build("sweep-evaluate", evaluate_fn, (world, raw, state, trace), ident=repr(config))
+    b = programs.build("sweep-evaluate", evaluate_fn, (world, raw, state, trace), ident=experiment.program_ident(config))
     return {"trace_s": a.trace_s + b.trace_s, "lower_s": 0.0, "compile_s": a.compile_s + b.compile_s,
             "ops": None, "bytes": None, "run_s": None, "how": f"{a.how}/{b.how}"}
 

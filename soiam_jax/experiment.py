@@ -37,7 +37,8 @@ Array = jax.Array
 WAYPOINT_REACH = 0.06  # m: the guide passes a waypoint on its route this close (about one move)
 
 __all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run", "run_navigators",
-           "load_world", "navigation_world", "learner_params", "init_state", "goal_places", "check", "seed_stages"]
+           "load_world", "navigation_world", "learner_params", "init_state", "goal_places", "check", "seed_stages",
+           "program_ident"]
 
 
 def load_world(config: Config, scene: str | None = None) -> env.World:
@@ -532,6 +533,12 @@ def check(config: Config, world: env.World) -> None:
     config.tasks_for(world)
     if config.explore.policy == "guide":
         config.guide_plan(world)
+
+
+def program_ident(config: Config) -> str:
+    """What the sweep's programs close over, for `programs.build`: the config without its
+    scene's name (the arena is the program's `world` argument, its structure in the key)."""
+    return repr(config.replace({"world.scene": "<world argument>"}))
 
 
 def seed_stages(config: Config):

@@ -242,14 +242,14 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
         t0 = time.perf_counter()
         if stages is None:
             say("compiling (the first run of a configuration only) ...")
-            stages = [programs.build("sweep-explore", explore_fn, (world, keys), ident=repr(config))]
+            stages = [programs.build("sweep-explore", explore_fn, (world, keys), ident=experiment.program_ident(config))]
             timing["compile_s"] += stages[0].trace_s + stages[0].compile_s
             t0 = time.perf_counter()
         state, trace = stages[0](world, keys)
         if len(stages) == 1:
             jax.block_until_ready((state, trace))
             explore_s = time.perf_counter() - t0
-            stages.append(programs.build("sweep-evaluate", evaluate_fn, (world, keys, state, trace), ident=repr(config)))
+            stages.append(programs.build("sweep-evaluate", evaluate_fn, (world, keys, state, trace), ident=experiment.program_ident(config)))
             timing["compile_s"] += stages[1].trace_s + stages[1].compile_s
             timing["programs"] = "loaded" if all(s.how == "loaded" for s in stages) else "traced"
             say(f"{'loaded' if timing['programs'] == 'loaded' else 'compiled'} in {timing['compile_s']:.1f} s "

@@ -23,7 +23,11 @@ def check_outcomes_and_ground_truth(world, config, out):
             continue
         goal = np.asarray(world.places[words[index]][:2])
         final = np.linalg.norm(poses[:, t, -1, :2] - goal, axis=-1)
-        np.testing.assert_array_equal(m["success"][:, t], final <= config.eval.success_radius)
+        inside = final <= config.eval.success_radius
+        declared = m["outcome"][:, t] == navigate.REACHED
+        np.testing.assert_array_equal(m["success"][:, t], inside & declared)  # a success is a declared arrival
+        np.testing.assert_array_equal(m["false_arrival"][:, t], declared & ~inside)
+        np.testing.assert_array_equal(m["stopped_near"][:, t], inside & ~declared)
         # The exploration's closest approach to the goal site, over every exploration image's true pose.
         closest = np.linalg.norm(np.asarray(out["trace"].poses)[..., :2] - goal, axis=-1).min(-1)
         np.testing.assert_allclose(m["goal_coverage"][:, t], closest, rtol=1e-5, atol=1e-6)

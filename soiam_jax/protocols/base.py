@@ -69,7 +69,9 @@ class Protocol:
         if by_legs:  # the moves follow from the legs below: none yet, so a longer leg passes the checks
             values["explore.moves"] = 10 ** 6
         config = Config().replace(values).with_overrides(overrides)
-        config = fit_budgets(config)
+        chosen = {o.partition("=")[0].strip() for o in overrides}
+        config = fit_budgets(config, legs="explore.guide_leg_moves" not in chosen and "explore.moves" not in chosen,
+                             nav="nav.moves" not in chosen)  # what the user set stays as set
         if by_legs:
             legs = self.guide_legs[mode] or len(config.explore.guide_targets or self._places(config.world.scene))
             config = config.replace({"explore.moves": legs * config.explore.guide_leg_moves})
@@ -103,11 +105,13 @@ class Protocol:
         return tuple(out)
 
 
-def fit_budgets(config: Config) -> Config:
-    """`config` with `explore.guide_leg_moves` and `nav.moves` raised to what the scene's
-    longest guide route needs (`routes.budgets`) where `explore.guide_leg_fit` /
-    `nav.moves_fit` ask for it; never lowered. Host-side, from the scene's MuJoCo model."""
-    if not (config.explore.guide_leg_fit or config.nav.moves_fit):
+def fit_budgets(config: Config, legs: bool = True, nav: bool = True) -> Config:
+    """`config` with `explore.guide_leg_moves` (if `legs`) and `nav.moves` (if `nav`) raised
+    to what the scene's longest guide route needs (`routes.budgets`) where
+    `explore.guide_leg_fit` / `nav.moves_fit` ask for it; never lowered. Host-side, from
+    the scene's MuJoCo model; a scene without places is left to the scene checks."""
+    fit_legs, fit_nav = legs and config.explore.guide_leg_fit, nav and config.nav.moves_fit
+    if not (fit_legs or fit_nav):
         return config
     import mujoco
 
@@ -117,12 +121,14 @@ def fit_budgets(config: Config) -> Config:
     names = [model.site(i).name for i in range(model.nsite)]
     goals = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("place_")]
     spawns = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("spawn_")] or [np.zeros(2)]
+    if not goals:
+        return config
     move = env.MAX_WHEEL_SPEED * WHEEL_RADIUS * config.world.action_seconds
-    leg, nav = routes.budgets(model, spawns[0], goals, move, config.explore.guide_spin)
+    leg_moves, nav_moves = routes.budgets(model, spawns[0], goals, move, config.explore.guide_spin)
     changes = {}
-    if config.explore.guide_leg_fit and leg > config.explore.guide_leg_moves:
-        changes["explore.guide_leg_moves"] = leg
-    if config.nav.moves_fit and nav > config.nav.moves:
-        changes["nav.moves"] = nav
+    if fit_legs and leg_moves > config.explore.guide_leg_moves:
+        changes["explore.guide_leg_moves"] = leg_moves
+    if fit_nav and nav_moves > config.nav.moves:
+        changes["nav.moves"] = nav_moves
     return config.replace(changes) if changes else config
 
