@@ -20,13 +20,15 @@ import sys
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--split", default="train", help="train (default) or test (soiam_jax.splits)")
+    from soiam_jax import splits
+
+    p.add_argument("--split", default=splits.TUNING_DEFAULT,
+                   help=f"train or test (soiam_jax.splits; default {splits.TUNING_DEFAULT})")
     p.add_argument("--index", type=int, required=True, help="the arena's index in its split (0, 1, ...)")
     p.add_argument("--out", default=None, help="output folder (default arena_<split>_<index>)")
     p.add_argument("--no-views", action="store_true", help="skip views.png (it renders with the robot's camera)")
     args = p.parse_args(argv)
 
-    from soiam_jax import splits
     from soiam_jax.world import procedural
 
     try:
