@@ -65,11 +65,11 @@ class Protocol:
         tasks = self._tasks(mode)
         if tasks:
             values["eval.tasks"] = tasks
-        by_legs = mode in self.guide_legs and not any(o.partition("=")[0].strip() == "explore.moves" for o in overrides)
+        chosen = {o.partition("=")[0].strip() for o in overrides}  # the fields the user set
+        by_legs = mode in self.guide_legs and "explore.moves" not in chosen
         if by_legs:  # the moves follow from the legs below: none yet, so a longer leg passes the checks
             values["explore.moves"] = 10 ** 6
         config = Config().replace(values).with_overrides(overrides)
-        chosen = {o.partition("=")[0].strip() for o in overrides}
         config = fit_budgets(config, legs="explore.guide_leg_moves" not in chosen and "explore.moves" not in chosen,
                              nav="nav.moves" not in chosen)  # what the user set stays as set
         if by_legs:

@@ -30,12 +30,12 @@ import numpy as np
 
 from soiam_jax import splits
 from soiam_jax.world import textures
+from soiam_jax.world.routes import ROBOT_RADIUS  # the e-puck's bumper (scenes/epuck.xml)
 
 ROOM = (0.8, 2.0)  # inner side lengths, m
 PLACES = (3, 6)  # blocks (and places) per arena, inclusive
 MAX_OBSTACLES = 3  # wall stubs or pillars; fewer are parked outside the room
 WORDS = ("amber", "birch", "cedar", "delta", "ember", "flint")  # place words, unrelated to the posters
-ROBOT_RADIUS = 0.037  # the e-puck's bumper (scenes/epuck.xml)
 WALL_HALF = (0.01, 0.075)  # wall half thickness and half height, as in scenes/exp1_blocks.xml
 BLOCK_HALF = (0.05, 0.07)
 VIEW_DISTANCE = (0.12, 0.20)  # from the block's face to the robot's centre
