@@ -39,6 +39,12 @@ def parse(argv):
     p.add_argument("--resume", default=None, metavar="DIR", help="finish the sweep in DIR with its own settings")
     p.add_argument("--chunk", type=int, default=64, help="seeds per device batch (bounds memory; default 64)")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed (seed i uses fold_in(key(base), i))")
+    p.add_argument("--split", default=None, choices=("train", "test"),
+                   help="whose seeds (soiam_jax.splits): test, the held-out seeds every reported number uses (the "
+                        "default), or train, the seeds settings are tuned on")
+    p.add_argument("--noise-free", action="store_true",
+                   help="no wheel slip and every task from the spawn itself (world.action_noise=0, eval.spawn_jitter=0): "
+                        "the teaching's own conditions")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field as group.field=value, e.g. nav.sigma=3 (soiam_jax.config)")
     p.add_argument("--quick", action="store_true", help="small and fast: 8 seeds, the protocol's quick settings")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -48,22 +54,26 @@ def parse(argv):
 
 
 def build(args):
-    """(config, seeds, out, chunk, base_seed, resume) from the arguments; ValueError on bad input."""
-    from soiam_jax import checkpoint, experiment, protocols
+    """(config, seeds, out, chunk, base_seed, resume, split) from the arguments; ValueError on bad input."""
+    from soiam_jax import checkpoint, experiment, protocols, splits
 
     if args.resume:
         out = pathlib.Path(args.resume)
         config, meta = checkpoint.read_config(out), checkpoint.read_meta(out)
         given = [flag for flag, value in (("--seeds", args.seeds), ("--scene", args.scene), ("--tasks", args.tasks),
                                           ("--protocol", args.protocol), ("--navigator", args.navigator),
-                                          ("--explore-steps", args.explore_steps), ("--out", args.out))
-                 if value is not None] + (["--set"] if args.set else []) + (["--quick"] if args.quick else [])
+                                          ("--explore-steps", args.explore_steps), ("--out", args.out),
+                                          ("--split", args.split))
+                 if value is not None] + (["--set"] if args.set else []) + (["--quick"] if args.quick else []) \
+            + (["--noise-free"] if args.noise_free else [])
         if given:
             raise ValueError(f"--resume uses the sweep's own settings; drop {', '.join(given)}")
-        return config, meta["seeds"], out, meta["chunk"], meta["base_seed"], True
+        return config, meta["seeds"], out, meta["chunk"], meta["base_seed"], True, meta.get("split", "train")
     flags = [f"{path}={value}" for path, value in (("world.scene", args.scene), ("explore.moves", args.explore_steps),
                                                    ("eval.tasks", args.tasks), ("nav.navigator", args.navigator))
              if value is not None]
+    if args.noise_free:
+        flags += ["world.action_noise=0", "eval.spawn_jitter=0"]
     protocol = protocols.get(args.protocol or DEFAULT_PROTOCOL)
     if len(protocol.scenes) > 1 or protocol.navigate_in:
         raise ValueError(f"--protocol {protocol.name} learns in {len(protocol.scenes)} phases, the sweep in one: "
@@ -78,7 +88,7 @@ def build(args):
     experiment.check(config, experiment.load_world(config))  # scene, task and guide errors before any compilation
     from soiam_jax import sweep
     sweep.check_out_dir(out, resume=False)
-    return config, seeds, out, args.chunk, args.seed, False
+    return config, seeds, out, args.chunk, args.seed, False, args.split or splits.REPORTING_DEFAULT
 
 
 def main(argv=None) -> int:
@@ -93,15 +103,15 @@ def main(argv=None) -> int:
     programs.enable_cache()  # traced and compiled programs on disk: a second sweep of a config starts at once
 
     try:
-        config, seeds, out, chunk, base_seed, resume = build(args)
+        config, seeds, out, chunk, base_seed, resume, split = build(args)
     except (ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"sweep: {seeds} seeds of {config.world.scene} ({config.explore.policy} exploration, "
+    print(f"sweep: {seeds} {split} seeds of {config.world.scene} ({config.explore.policy} exploration, "
           f"{config.explore.moves} moves, {config.nav.navigator} navigator), "
           f"{jax.device_count()} {jax.default_backend()} device(s) -> {out}", flush=True)
     results = sweep.run(config, seeds, out, chunk=chunk, base_seed=base_seed, progress=not args.no_progress,
-                        resume=resume)
+                        resume=resume, split=split)
     t = results["timing"]
     print(results["table"])
     print(f"compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s "

@@ -169,6 +169,7 @@ class NavConfig:
     sequence: bool = False  # re-localize on views one edge from the last candidates while one of them matches
     heading_gate: float = 0.0  # rad; > 0 (with a docked exploration): re-localize only on views facing the dead-reckoned heading
     confirm_start: bool = False  # a robot that believes it starts at its goal backs off one recorded move and returns
+    arrive_tracked: bool = False  # declare arrival only at a goal view reached as the plan expected, not by re-localizing onto it
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
@@ -189,14 +190,15 @@ class EvalConfig:
 
     tasks: tuple = ()  # "start>goal": start "spawn", a place word or "train:K"; () = spawn to every place
     success_radius: float = 0.1  # a quarter of the spacing of neighbouring places
-    start_jitter: float = 0.02
+    start_jitter: float = 0.02  # m (and 0.1 rad): starts at a place or a training image are this far off it
+    spawn_jitter: float = 0.0  # m: a task from the spawn starts anywhere within this of it (its heading uniform)
     queries_per_place: int = 4
     baseline: bool = True  # also run the random-walk baseline on every task
 
     def __post_init__(self):
         _tuple_of_words(self, "tasks")
         _raise(_check(self, at_least_one=("queries_per_place",), positive=("success_radius",),
-                      non_negative=("start_jitter",)), "eval")
+                      non_negative=("start_jitter", "spawn_jitter")), "eval")
 
 
 GROUPS = {"world": WorldConfig, "explore": ExploreConfig, "memory": MemoryConfig, "nav": NavConfig,
@@ -215,7 +217,7 @@ LEGACY_NAMES = {
     "nav_moves": "nav.moves", "nav_image_noise": "nav.image_noise", "nav_brightness": "nav.brightness",
     **{n: f"nav.{n}" for n in ("sigma", "goal_by", "word_binding", "perception", "failure_penalty",
                                "hypotheses", "goal_hypotheses", "localize_on_map")},
-    **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "queries_per_place", "baseline")},
+    **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "spawn_jitter", "queries_per_place", "baseline")},
 }
 
 

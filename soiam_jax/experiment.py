@@ -34,7 +34,6 @@ from soiam_jax.navigators import perception, repeat, viewmap
 from soiam_jax.world import env, policies
 
 Array = jax.Array
-WAYPOINT_REACH = 0.06  # m: the guide passes a waypoint on its route this close (about one move)
 
 __all__ = ["Config", "Rollout", "Trace", "rollout", "learn", "explore", "evaluate", "run", "compile_run", "run_navigators",
            "load_world", "navigation_world", "learner_params", "init_state", "goal_places", "check", "seed_stages",
@@ -80,6 +79,7 @@ class Rollout:
     images: Array  # [L, M + 1, H, W] camera images of each leg (the first before any move)
     poses: Array  # [L, M + 1, 3] true pose of each image
     actions: Array  # [L, M, 2] the action of each move
+    named: Array | None = None  # [L] int32 the word (index in `world.words`) the guide names at each leg's end; -1 none
 
 
 @memory._pytree_dataclass
@@ -94,6 +94,7 @@ class Trace:
     windows: Array  # [N, 576] raw centre window of each image (for pictures)
     strips: Array  # [N, 24, W] each image's centre rows over its whole width (`views.strip`, the view map's)
     encoder: dict | None = None  # learned encoder parameters (`memory.features="learned"`), else None
+    named: Array | None = None  # [N] int32 the word the guide named at each image (a leg's last), -1 none
 
 
 def rollout(world: env.World, config: Config, key: Array) -> Rollout:
@@ -111,7 +112,7 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
     else:
         legs, moves = config.explore.moves // config.explore.guide_leg_moves, config.explore.guide_leg_moves
         words = config.guide_plan(world)
-        order = jnp.asarray([world.words.index(w) for w in words])
+        order = jnp.asarray([world.words.index(w) for w in words], jnp.int32)
         plan = world.sites[order]
         targets, headings = plan[:, :2], plan[:, 2]
         ways = world.routes[order]  # [T, W, 2]: around the boxes in the way, ending at the place
@@ -131,28 +132,16 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
         first_spin = jax.random.uniform(jax.random.fold_in(k_reset, 1), (), minval=0.1, maxval=1.0) if config.explore.guide_dock else 1.0
 
         def move(carry, k):
-            s, turned, blocked, way = carry
+            s, turned, blocked, way, driven = carry
             k_act, k_obs = jax.random.split(k)
             pose = env.pose(world, s)
-            # Past a waypoint (within about a move of it), the guide heads for the next one.
-            way = jnp.where((way < route.shape[0] - 1) & (jnp.linalg.norm(route[way] - pose[:2]) < WAYPOINT_REACH),
-                            way + 1, way)
             if wanders:
                 action = policies.wander_action(k_act, blocked, config.explore.wander_steer)
             elif config.explore.policy == "random":
                 action = policies.random_action(k_act, pose)
             else:
-                action = policies.guide_action(pose, route[way], clockwise, arrive=config.explore.guide_arrive,
-                                               max_spin=config.explore.guide_spin,
-                                               shortest=jnp.any(route[way] != target))
-                if config.explore.guide_face_place:  # arrived: face the place the way its site does
-                    arrived = jnp.linalg.norm(target - pose[:2]) < config.explore.guide_arrive
-                    action = jnp.where(arrived, policies.face_action(pose, heading), action)
-                circling = config.explore.guide_turn_around & (turned < 2 * jnp.pi)
-                speed = config.explore.guide_spin * jnp.where(turned == 0, first_spin, 1.0)
-                if config.explore.guide_dock:  # the last spin move lands on the dock's heading
-                    speed = jnp.clip((2 * jnp.pi - turned) / policies.TURN_PER_MOVE, 0.02, speed)
-                action = jnp.where(circling, policies.spin_action(clockwise, speed), action)
+                action, way, driven = policies.guide_move(pose, way, driven, turned, route, target, heading, clockwise, first_spin,
+                                                          policies.GuideSettings.of(config.explore))
             s = env.step(world, s, action)
             after = env.pose(world, s)
             if wanders:
@@ -160,16 +149,19 @@ def rollout(world: env.World, config: Config, key: Array) -> Rollout:
             # Only the turn around counts: steering on the way no longer reopens it.
             circled = config.explore.policy == "guide" and config.explore.guide_turn_around
             carry = (s, turned + jnp.where(circled & (turned < 2 * jnp.pi), policies.turned(pose, after, clockwise), 0.0),
-                     blocked, way)
+                     blocked, way, driven)
             return carry, (env.observe(world, s, k_obs), after, action)
 
         first = (env.observe(world, s, k_obs), env.pose(world, s))
-        start = batching.like_key((s, jnp.float32(0.0), jnp.bool_(False), jnp.int32(0)), k_moves)
+        start = batching.like_key((s, jnp.float32(0.0), jnp.bool_(False), jnp.int32(0), jnp.bool_(False)), k_moves)
         _, (images, poses, actions) = jax.lax.scan(move, start, jax.random.split(k_moves, moves))
         return None, (jnp.concatenate([first[0][None], images]), jnp.concatenate([first[1][None], poses]), actions)
 
     _, (images, poses, actions) = jax.lax.scan(leg, None, (jax.random.split(key, legs), jnp.arange(legs)))
-    return Rollout(images=images, poses=poses, actions=actions)
+    # The guide names the place it took the robot to when the leg is over (Sec. 5.6); a walk names nothing.
+    named = (order[jnp.arange(legs) % order.shape[0]] if config.explore.policy == "guide"
+             else jnp.full(legs, -1, jnp.int32))
+    return Rollout(images=images, poses=poses, actions=actions, named=named)
 
 
 def encoder_config(config: Config) -> encoder_lib.EncoderConfig:
@@ -224,10 +216,13 @@ def learn(config: Config, key: Array, state: learner.LearnerState, seen: Rollout
                             (seen.images, centres, seen.actions, jax.random.split(key, legs)))
     moves = n - 1
     move_from = (jnp.arange(legs)[:, None] * n + jnp.arange(moves)[None, :]).reshape(-1)
+    named = jnp.full((legs, n), -1, jnp.int32)
+    if seen.named is not None:  # at a leg's last image
+        named = named.at[:, -1].set(seen.named)
     trace = Trace(poses=seen.poses.reshape(-1, 3), centre=centres.reshape(legs * n, -1), move_from=move_from,
                   actions=seen.actions.reshape(-1, 2), windows=windows.reshape(legs * n, -1),
                   strips=jax.vmap(views_lib.strip)(seen.images.reshape((legs * n,) + seen.images.shape[2:])),
-                  encoder=encoder)
+                  encoder=encoder, named=named.reshape(-1))
     return state, trace
 
 
@@ -284,9 +279,11 @@ def _views(world: env.World, config: Config, key: Array, starts: Array, from_spa
     query = jitter(jnp.repeat(sites, q, axis=0), jax.random.split(jax.random.fold_in(k_pose, 1), p * q), 0.2)
     start = jitter(starts, jax.random.split(jax.random.fold_in(k_pose, 2), t), 0.1)
     spawn_yaw = jax.random.uniform(k_yaw, (t,), minval=-jnp.pi, maxval=jnp.pi)
-    spawn = world.spawn_poses[0]
-    start = jnp.where(from_spawn[:, None], jnp.concatenate([jnp.broadcast_to(spawn[:2], (t, 2)), spawn_yaw[:, None]], 1),
-                      start)
+    k_r, k_angle = jax.random.split(jax.random.fold_in(k_pose, 3))  # anywhere in the disc around the spawn
+    r = config.eval.spawn_jitter * jnp.sqrt(jax.random.uniform(k_r, (t,)))
+    angle = jax.random.uniform(k_angle, (t,), minval=-jnp.pi, maxval=jnp.pi)
+    spawn = world.spawn_poses[0][:2] + r[:, None] * jnp.stack([jnp.cos(angle), jnp.sin(angle)], axis=1)
+    start = jnp.where(from_spawn[:, None], jnp.concatenate([spawn, spawn_yaw[:, None]], 1), start)
     poses = jnp.concatenate([sites, bind, query, start])
     k_state, k_obs = jax.random.split(k_view)
     states = jax.vmap(lambda k, pose: env.reset_at(world, k, pose))(jax.random.split(k_state, poses.shape[0]), poses)
@@ -300,23 +297,22 @@ def _views(world: env.World, config: Config, key: Array, starts: Array, from_spa
 
 
 def goal_places(world: env.World, config: Config, places: memory.MemoryState, views: Views, trace: Trace,
-                lab: metrics.Labels, among: Array | None = None) -> tuple[Array, Array]:
+                labels: Array, among: Array | None = None) -> tuple[Array, Array]:
     """(place [P], places [P, C] bool) of every place of the world; place -1 if it is
     off the map. `places` is the goal as a set (a word names every place it is bound to).
 
     `nav.goal_by="image"`: the image seen at the site, localized. `"word"` (Sec. 5.5): the
-    word is bound (`symbols.bind_index`) to the exploration's own images taken at the place
-    (`lab.at_place`) -- the teacher names the place when the robot is there, as the guide
-    does on arriving at each box (Sec. 5.6, "binding the symbol to the training data during
-    the learning phase") -- or, with `nav.word_binding="views"` or for a place the
-    exploration never reached, to views of the place shown with the word."""
+    word is bound (`symbols.bind_index`) to the exploration's own images where the guide
+    named the place, at the end of its leg there (`named_views`; Sec. 5.6, "binding the
+    symbol to the training data during the learning phase") -- or, with
+    `nav.word_binding="views"` or for a place no leg named, to views of the place shown
+    with the word. No pose decides it."""
     words = world.words
-    labels = lab.place_of_node
     c = places.capacity
     if config.nav.goal_by == "image":
         cluster = jax.vmap(lambda x: localize.localize(places, x, config.nav.sigma, labels, among)[0])(views.goal)
         return cluster, jnp.arange(c)[None, :] == cluster[:, None]
-    visited = lab.at_place
+    visited = named_views(trace, len(words))
     if config.nav.word_binding == "views":
         visited = jnp.zeros_like(visited)
     lexicon = symbols.init(words, slots_per_word=8, dim=places.dim)
@@ -329,15 +325,23 @@ def goal_places(world: env.World, config: Config, places: memory.MemoryState, vi
     return cluster, jax.vmap(lambda i: symbols.places_of_index(lexicon, i, places, labels))(index)
 
 
-def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: Trace, lab: metrics.Labels,
+def named_views(trace: Trace, places: int) -> Array:
+    """[P, N] bool: the exploration images at which the guide named each place (the last
+    image of each leg to it; none after a random walk)."""
+    if trace.named is None:
+        return jnp.zeros((places, trace.poses.shape[0]), bool)
+    return trace.named[None, :] == jnp.arange(places)[:, None]
+
+
+def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: Trace, places: int,
                 goal_is_train: Array, goal_index: Array) -> Array:
     """[T, N] bool: each task's goal as views of the view map (the repeat navigator's). A goal
     image (a training image or the view at a site) names its nearest views; a word bound by
-    visit names the exploration's views taken at its place, else its nearest views to the
+    visit names the views where the guide named its place, else its nearest views to the
     views shown with it (`goal_places` for the memory's form)."""
     if config.memory.features != "raw":
         raise ValueError("the repeat navigator matches raw views: it needs memory.features='raw'")
-    p = len(lab.at_place)
+    p = places
     place = jnp.minimum(goal_index, p - 1)
     shift = config.nav.max_shift
 
@@ -352,7 +356,7 @@ def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: 
         by_place = jax.vmap(lambda i: nearest(views.goal[i][None]))(place)
     else:
         shown = jax.vmap(lambda i: nearest(views.bind[i]))(place)
-        visited = lab.at_place[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
+        visited = named_views(trace, p)[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
         by_place = jnp.where(jnp.any(visited, axis=1, keepdims=True), visited, shown)
     return jnp.where(goal_is_train[:, None], train, by_place)
 
@@ -393,10 +397,10 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     goal_is_train = jnp.asarray([g[0] == "train" for _, g in pairs])
     goal_index = jnp.asarray([g[1] for _, g in pairs], jnp.int32)
     views = _views(world, config, k_views, start_poses, from_spawn, trace.encoder)
-    lab = metrics.labels(state.places, unit, trace.centre, trace.poses, sites, radius)
-    labels = lab.place_of_node
+    labels = memory.place_labels(state.places, unit)  # the memory's own: no pose reaches a decision
+    lab = metrics.labels(state.places, unit, trace.centre, trace.poses, sites, radius)  # for scoring alone
     among = localize.on_map(the_map.cost, labels) if config.nav.localize_on_map else None
-    clusters_of_place, places_of_place = goal_places(world, config, state.places, views, trace, lab, among)
+    clusters_of_place, places_of_place = goal_places(world, config, state.places, views, trace, labels, among)
     train_goal = jax.vmap(lambda x: localize.localize(state.places, x, sigma, labels, among)[0])(
         trace.centre[goal_index])
     goals = jnp.where(goal_is_train, train_goal, clusters_of_place[jnp.minimum(goal_index, len(words) - 1)])
@@ -414,7 +418,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     view_map = None
     if config.nav.navigator == "repeat":
         view_map = build_view_map(config, trace)
-        goal_masks = _view_goals(config, view_map, views, trace, lab, goal_is_train, goal_index)
+        goal_masks = _view_goals(config, view_map, views, trace, len(words), goal_is_train, goal_index)
     knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
                                      encoder=trace.encoder, view_map=view_map)
     perceive = None
@@ -533,6 +537,9 @@ def check(config: Config, world: env.World) -> None:
     config.tasks_for(world)
     if config.explore.policy == "guide":
         config.guide_plan(world)
+    elif config.nav.goal_by == "word" and config.nav.word_binding == "visit":
+        raise ValueError("nav.word_binding='visit' binds a word where the guide names its place: it needs "
+                         "explore.policy='guide' (a random walk names nothing; use nav.word_binding='views')")
 
 
 def program_ident(config: Config) -> str:

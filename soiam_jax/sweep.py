@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from soiam_jax import checkpoint, experiment, memory, navigate, programs, stats
+from soiam_jax import checkpoint, experiment, memory, navigate, programs, splits, stats
 from soiam_jax.world import env
 
 RATES = ("success", "false_arrival", "stopped_near", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
@@ -188,12 +188,13 @@ def _cluster_positions(state, trace, unit: str) -> dict:
     return {int(c): tuple(poses[labels == c, :2].mean(axis=0)) for c in np.unique(labels) if c >= 0}
 
 
-def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_seed: int) -> None:
+def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_seed: int, first_seed: int = 0) -> None:
     """Checkpoint one chunk: the seeds' memories and maps (`host`: the run's outputs as
     NumPy, batched over `ids`), their keys, their explorations' traces (the repeat
-    navigator's views) and, with `memory.features="learned"`, each seed's own encoder."""
+    navigator's views) and, with `memory.features="learned"`, each seed's own encoder.
+    Seed i's key is seed `first_seed + i`'s (`seed_keys`)."""
     tree = {"state": host["state"], "map": host["map"], "seeds": np.asarray(ids, np.int32),
-            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, ids)))}
+            "keys": np.asarray(jax.random.key_data(seed_keys(base_seed, first_seed + np.asarray(ids))))}
     if host.get("trace") is not None:
         tree["trace"] = dataclasses.replace(host["trace"], encoder=None)  # the encoder is saved on its own
     learned = host.get("encoder") is not None
@@ -203,8 +204,10 @@ def save_chunk(out: pathlib.Path, index: int, host: dict, ids: np.ndarray, base_
 
 
 def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: int = 64, base_seed: int = 0,
-        progress: bool = True, resume: bool = False) -> dict:
-    """Run (or finish) a sweep into `out`; returns the results dict written to results.json."""
+        progress: bool = True, resume: bool = False, split: str = splits.TUNING_DEFAULT) -> dict:
+    """Run (or finish) a sweep into `out`; returns the results dict written to results.json.
+    Its seeds are the first `seeds` of `split` (`soiam_jax.splits`): seed index i runs the
+    split's seed `split.seeds.start + i`. A resumed sweep keeps the split it began with."""
     out = pathlib.Path(out)
     if seeds < 1:
         raise ValueError(f"--seeds must be at least 1, got {seeds}")
@@ -215,9 +218,12 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
     tasks = config.tasks_for(world)
     mesh = _mesh()
     chunk = _chunk_size(min(chunk, seeds), mesh.size)
+    if resume:
+        split = checkpoint.read_meta(out).get("split", "train")  # sweeps from before the split ran the train seeds
+    first_seed = splits.check(split, seed=splits.get(split).seed(seeds - 1)).seeds.start
     if not resume:
-        checkpoint.write_config(out, config, {"seeds": seeds, "chunk": chunk, "base_seed": base_seed,
-                                              "versions": versions(), "device": device_info()})
+        checkpoint.write_config(out, config, {"seeds": seeds, "chunk": chunk, "base_seed": base_seed, "split": split,
+                                              "first_seed": first_seed, "versions": versions(), "device": device_info()})
     (out / "chunks").mkdir(exist_ok=True)
     plan = _padded_chunks(seeds, chunk)
     done = set(checkpoint.completed_chunks(out)) & {i for i in range(len(plan)) if (out / "chunks" / f"{i:05d}.json").exists()}
@@ -238,7 +244,7 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
     for index in todo:
         ids = plan[index]
         padded = np.concatenate([ids, np.full(chunk - len(ids), ids[-1])])
-        keys = jax.device_put(jax.random.key_data(seed_keys(base_seed, padded)), sharding)
+        keys = jax.device_put(jax.random.key_data(seed_keys(base_seed, first_seed + padded)), sharding)
         t0 = time.perf_counter()
         if stages is None:
             say("compiling (the first run of a configuration only) ...")
@@ -265,7 +271,7 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
         _atomic_json(out / "chunks" / f"{index:05d}.json", {"chunk": index, "seeds": ids.tolist(), "rows": rows,
                                                              "per_task": task_values(host["metrics"]),
                                                              "seconds": seconds})
-        save_chunk(out, index, host, ids, base_seed)
+        save_chunk(out, index, host, ids, base_seed, first_seed)
         if example is None:
             trace = jax.tree.map(lambda a: a[0], host["trace"])
             state0 = jax.tree.map(lambda a: a[0], host["state"])
@@ -309,6 +315,7 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
                                     if all(name in by_seed[s] for s in seeds)})
     results = {"config": dataclasses.asdict(config), "tasks": names,
                "seeds": meta["seeds"], "chunk": meta["chunk"], "base_seed": meta["base_seed"],
+               "split": meta.get("split", "train"), "first_seed": meta.get("first_seed", 0),
                "versions": versions(), "device": device_info(), "timing": timing,
                "summary": {k: {"value": v[0], "low": v[1], "high": v[2]} for k, v in summary.items()},
                "per_task": per_task, "per_seed": rows}

@@ -2,6 +2,8 @@
 moves follow the wheel commands and walls stop the robot; scene conventions are checked."""
 
 
+import dataclasses
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -54,6 +56,25 @@ def test_rollout_vmapped_over_seeds(world):
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - start[:, 2]))), 0, atol=0.1)
     assert (np.abs(poses[:, :, :2]) < 0.6).all()  # walls (inner face at 0.6 m) hold the robot
     assert images.shape == (3, 40, 40) and float(images.std()) > 0.05
+
+
+def test_wheel_slip_grows_with_the_command_and_spares_a_robot_told_to_stand_still(world):
+    """`action_noise` is a relative error of each wheel's speed: a zero command does not move
+    the robot, a drive of one move scatters by about that fraction of its length, and
+    without it every seed moves alike (one program: the noise level is data)."""
+    def moved(w, key, action):
+        s = env.reset(w, key)
+        before = env.pose(w, s)
+        return env.pose(w, env.step(w, s, action)) - before
+
+    keys = jax.random.split(jax.random.key(3), 16)
+    noisy = dataclasses.replace(world, action_noise=0.05)
+    program = jax.jit(jax.vmap(moved, in_axes=(None, 0, None)))
+    run = lambda w, a: np.asarray(program(w, keys, jnp.asarray(a, jnp.float32)))
+    np.testing.assert_allclose(run(noisy, [0.0, 0.0])[:, :2], 0.0, atol=1e-4)
+    slip, clean = (np.linalg.norm(run(w, [0.8, 0.8])[:, :2], axis=1) for w in (noisy, world))
+    assert 0.01 < slip.std() / slip.mean() < 0.1 and slip.std() > 5 * clean.std()
+    assert program._cache_size() == 1
 
 
 @pytest.mark.parametrize("scene,places", [

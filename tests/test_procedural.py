@@ -120,6 +120,14 @@ def test_arenas_with_as_many_places_share_one_compiled_program(arenas, tmp_path)
     images = [program(w, jax.random.key(0)) for w in worlds]
     assert len(traces) == 1 and program._cache_size() == 1
     assert not np.array_equal(np.asarray(images[0]), np.asarray(images[1]))
+    # Many arenas in one program: the worlds stacked (`family.stack`) and vmapped, each its own arena.
+    from soiam_jax import family
+
+    both = jax.jit(jax.vmap(look, in_axes=(0, None)))(family.stack(worlds), jax.random.key(0))
+    np.testing.assert_allclose(np.asarray(both), np.stack([np.asarray(i) for i in images]), atol=1e-5)
+    other = next(keys[0] for n, keys in by_count.items() if n != len(arenas[first].places))
+    with pytest.raises(ValueError, match="another structure"):
+        family.stack([worlds[0], env.load_world(procedural.write(arenas[other], tmp_path / str(other)))])
 
 
 def test_scene_names_load_a_splits_arena_from_the_cache_folder(tmp_path, monkeypatch):
@@ -169,13 +177,29 @@ def test_the_guides_routes_go_round_every_box_and_end_at_the_place(arenas, tmp_p
     np.testing.assert_array_equal(np.asarray(world.routes), np.repeat(np.asarray(world.sites)[:, None, :2], routes.WAYPOINTS, 1))
 
 
-def test_the_tours_budgets_grow_with_the_arena_and_keep_experiment_1s():
+def test_the_tours_budgets_cover_the_guides_slowest_leg_and_grow_with_the_arena():
+    """A leg ends when the guide is there: the tour's leg budget covers the slowest leg of
+    the guide's own moves (`routes.leg_moves`, turn around and facing turn included), and a
+    navigation run gets a quarter more; both grow with the arena and never go below the
+    protocol's 32 and 40."""
     from soiam_jax import protocols
+    from soiam_jax.world import policies, routes
+
+    def slowest(config):
+        world = env.load_world(config.world.scene)
+        move = env.MAX_WHEEL_SPEED * 0.02 * config.world.action_seconds
+        return int(routes.leg_moves(np.asarray(world.routes), np.asarray(world.sites[:, 2]),
+                                    np.asarray(world.spawn_poses[0][:2]), policies.GuideSettings.of(config.explore),
+                                    move).max())
 
     room = protocols.get("tour").config("full", [])
-    assert (room.explore.guide_leg_moves, room.nav.moves) == (32, 40)
+    assert room.explore.guide_leg_moves > slowest(room) and room.nav.moves >= 1.25 * room.explore.guide_leg_moves
+    assert room.explore.guide_leg_moves >= 32 and room.nav.moves >= 40
     sizes = {i: procedural.sample(splits.TRAIN.arena_key(i)) for i in range(12)}
     big = max(sizes, key=lambda i: sizes[i].width * sizes[i].depth)
     large = protocols.get("tour").config("full", [f"world.scene=procedural:train:{big}"])
-    assert large.explore.guide_leg_moves > 32 and large.nav.moves > 40
+    assert large.explore.guide_leg_moves > max(room.explore.guide_leg_moves, slowest(large))
+    assert large.nav.moves > room.nav.moves
     assert large.explore.moves == len(sizes[big].places) * large.explore.guide_leg_moves
+    fixed = protocols.get("tour").config("full", ["explore.guide_leg_moves=20", "nav.moves=30"])
+    assert (fixed.explore.guide_leg_moves, fixed.nav.moves) == (20, 30)  # what the user sets stays as set

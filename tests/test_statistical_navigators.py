@@ -11,7 +11,10 @@ for the repeat navigator, whose margins are large, on Exp 4's rooms and on Exp 3
 (Perfect recognition, `nav.perception="oracle"`, is checked in test_experiments' wander
 program against a NumPy reference.)"""
 
+import dataclasses
+
 import jax
+import numpy as np
 import pytest
 
 from ground_truth import check_outcomes_and_ground_truth, concatenate, greater, report
@@ -35,18 +38,22 @@ def tour():
     explore = jax.jit(jax.vmap(lambda k: experiment.explore_seed(world, paper, k)))
     papers, firsts = (jax.jit(jax.vmap(lambda k, s, t, cs=cs: experiment.evaluate_navigators(world, paper, cs, k, s, t)))
                       for cs in ((paper,), (repeat, commands)))
-    chunks, first = [], None
+    chunks, first, firewall = [], None, None
     for i, keys in enumerate(jax.random.split(jax.random.key(1), CHUNKS * SEEDS).reshape(CHUNKS, SEEDS)):
         state, trace = explore(keys)
         chunks.append(jax.device_get(papers(keys, state, trace)[0]))
         if i == 0:
             first = jax.device_get(firsts(keys, state, trace))
+            # The same memories with every exploration pose replaced by noise: what the navigators do must not change.
+            blind = dataclasses.replace(trace, poses=jax.random.uniform(jax.random.key(7), trace.poses.shape,
+                                                                        minval=-1.0, maxval=1.0))
+            firewall = ((chunks[0], *first), jax.device_get((papers(keys, state, blind)[0], *firsts(keys, state, blind))))
     assert explore._cache_size() == papers._cache_size() == 1  # one compilation serves every seed
     m_paper = check_outcomes_and_ground_truth(world, paper, concatenate(chunks))
     m_repeat, m_commands = (check_outcomes_and_ground_truth(world, c, o) for c, o in zip((repeat, commands), first))
     report(f"exp4, {CHUNKS * SEEDS} seeds", (paper,), (m_paper,))
     report(f"exp4 and exp3_tour, first {SEEDS} seeds", (repeat, commands), (m_repeat, m_commands))
-    return (m_paper, m_repeat, m_commands), world
+    return (m_paper, m_repeat, m_commands), world, firewall
 
 
 def test_exp4_papers_navigator_beats_the_random_walk(tour):
@@ -82,8 +89,23 @@ WORDS = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")
 def test_exp3_words_name_places_of_the_map(tour):
     """After Exp 4's tour every word of Exp 3's commands was bound to views of its block
     and names a place of the memory (`nav.word_binding="visit"`), first 8 seeds."""
-    (_, _, m), world = tour
+    (_, _, m), world, _ = tour
     names = tuple(world.places)
     goal = m["place_of_goal"]  # [S, P] the place each word names now
     assert (goal[:, [names.index(w) for w in WORDS]] >= 0).all()
     assert (m["place_nodes"] > 0).all() and (m["associations"] > 0).all()
+
+
+def test_no_pose_reaches_a_navigators_decision(tour):
+    """Ground truth is for scoring alone: with every exploration pose scrambled (the trace
+    the navigators and their word binding could read; `nav.word_binding="visit"` binds a
+    word where the guide named its place, not where the poses say the robot was), the
+    paper's and the repeat navigator's actions, beliefs and declared outcomes are the same,
+    first 8 seeds of Exp 4's rooms and Exp 3's commands. Scores read the poses, so a
+    navigator that did would differ here."""
+    (seen, blind) = tour[2]
+    for name, a, b in zip(("paper", "repeat", "commands"), seen, blind):
+        for field in ("actions", "outcome", "believed", "moves"):
+            np.testing.assert_array_equal(getattr(a["episodes"], field), getattr(b["episodes"], field), err_msg=f"{name}: {field}")
+    labels = [o["metrics"]["goal_coverage"] for o in seen], [o["metrics"]["goal_coverage"] for o in blind]
+    assert any(not np.array_equal(x, y) for x, y in zip(*labels))  # the scores did read the scrambled poses

@@ -22,7 +22,9 @@ Built from known pieces (docs/findings.md measures each):
   `heading_gate` (legs from one dock) re-localizes only on views facing the heading reckoned
   from the last tracked view and the turns made since; `confirm_start` makes a robot that
   believes it starts at its goal back off two recorded moves first, and end LOST when the
-  view there matches nothing (its start was a look-alike).
+  view there matches nothing (its start was a look-alike); `arrive_tracked` declares
+  arrival only at a goal view the robot reached as its plan expected: a belief that jumps
+  onto a goal view (re-localizing on a look-alike) makes it look around instead.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -84,6 +86,7 @@ class RepeatNavigator:
     sequence: bool = False  # re-localizing: keep to views one edge from the last candidates while one matches
     heading_gate: float = 0.0  # rad; > 0: re-localize only on views that face within this of the dead-reckoned heading
     confirm_start: bool = False  # believed at the goal before moving: back off `CONFIRM_MOVES` first
+    arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
@@ -158,6 +161,9 @@ class RepeatNavigator:
             # Backed off: a start that was a look-alike of the goal now matches no view well.
             off_map = running & (backoff == 0) & (best > CONFIRM_RATIO * vm.scale)
             backoff = jnp.where(backoff == 0, -2, backoff)  # confirmed (or not) once
+        if self.arrive_tracked:  # a belief that jumped onto the goal may be a look-alike: look around, not arrive
+            jumped = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & ~tracking & (moves > 0)
+            plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
         here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]

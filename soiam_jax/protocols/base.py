@@ -107,7 +107,8 @@ class Protocol:
 
 def fit_budgets(config: Config, legs: bool = True, nav: bool = True) -> Config:
     """`config` with `explore.guide_leg_moves` (if `legs`) and `nav.moves` (if `nav`) raised
-    to what the scene's longest guide route needs (`routes.budgets`) where
+    to what the scene's slowest guided leg needs (`routes.leg_moves`: the guide's own moves
+    along its route, the turn around and the facing turn included; `routes.budgets`) where
     `explore.guide_leg_fit` / `nav.moves_fit` ask for it; never lowered. Host-side, from
     the scene's MuJoCo model; a scene without places is left to the scene checks."""
     fit_legs, fit_nav = legs and config.explore.guide_leg_fit, nav and config.nav.moves_fit
@@ -115,20 +116,21 @@ def fit_budgets(config: Config, legs: bool = True, nav: bool = True) -> Config:
         return config
     import mujoco
 
-    from soiam_jax.world import env, routes
+    from soiam_jax.world import env, policies, routes
 
     model = mujoco.MjModel.from_xml_path(str(env.scene_path(config.world.scene)))
     names = [model.site(i).name for i in range(model.nsite)]
-    goals = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("place_")]
-    spawns = [model.site_pos[i][:2] for i, n in enumerate(names) if n.startswith("spawn_")] or [np.zeros(2)]
-    if not goals:
+    places = np.asarray([env._site_pose(model, i) for i, n in enumerate(names) if n.startswith("place_")])
+    spawns = [env._site_pose(model, i)[:2] for i, n in enumerate(names) if n.startswith("spawn_")] or [np.zeros(2)]
+    if not len(places):
         return config
     move = env.MAX_WHEEL_SPEED * WHEEL_RADIUS * config.world.action_seconds
-    leg_moves, nav_moves = routes.budgets(model, spawns[0], goals, move, config.explore.guide_spin)
+    ways = routes.plan(model, spawns[0], places[:, :2])
+    slowest = int(routes.leg_moves(ways, places[:, 2], spawns[0], policies.GuideSettings.of(config.explore), move).max())
+    leg_moves, nav_moves = routes.budgets(slowest, config.explore.guide_leg_moves, config.nav.moves)
     changes = {}
     if fit_legs and leg_moves > config.explore.guide_leg_moves:
         changes["explore.guide_leg_moves"] = leg_moves
     if fit_nav and nav_moves > config.nav.moves:
         changes["nav.moves"] = nav_moves
     return config.replace(changes) if changes else config
-

@@ -183,10 +183,12 @@ def reset_at(world: World, key: Array, pose: Array) -> EnvState:
 
 
 def step(world: World, state: EnvState, action: Array) -> EnvState:
-    """Hold the wheel command (L, R) ∈ [-1, 1]² (plus action noise) for action_seconds."""
+    """Hold the wheel command (L, R) ∈ [-1, 1]² for action_seconds, each wheel's speed off
+    by a relative `action_noise` (wheel slip: a Gaussian factor 1 + action_noise·N(0, 1), so
+    the error grows with the distance driven and a wheel told to stand still does)."""
     key, k_noise = jax.random.split(state.key)
     action = jnp.clip(jnp.asarray(action, jnp.float32), -1.0, 1.0)
-    action = jnp.clip(action + world.action_noise * jax.random.normal(k_noise, (2,)), -1.0, 1.0)
+    action = jnp.clip(action * (1.0 + world.action_noise * jax.random.normal(k_noise, (2,))), -1.0, 1.0)
     data = state.data.replace(ctrl=action * MAX_WHEEL_SPEED)
     data, _ = jax.lax.scan(lambda d, _: (mjx.step(world.mx, d), None), data, None, length=world.substeps)
     return EnvState(data=data, key=key)

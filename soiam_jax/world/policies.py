@@ -5,6 +5,8 @@ returns every move's triple (image before, action, image after) with the true po
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 
@@ -12,6 +14,8 @@ from soiam_jax.world import env
 
 Array = jax.Array
 TURN_PER_MOVE = 2.4  # rad a full-speed spin turns in one move (4.8 rad/s x 0.5 s)
+WAYPOINT_REACH = 0.06  # m: the guide passes a waypoint on its route this close (about one move)
+NEAR_PLACE = 0.15  # m: this close to its place the guide turns the shorter way (a wheel slip overshot it)
 
 
 def random_action(key: Array, pose: Array) -> Array:
@@ -104,3 +108,42 @@ def explore(world: env.World, state: env.EnvState, key: Array, moves: int, polic
     key, k0 = jax.random.split(key)
     (state, _), trace = jax.lax.scan(body, (state, env.observe(world, state, k0)), jax.random.split(key, moves))
     return state, trace
+
+
+@dataclasses.dataclass(frozen=True)
+class GuideSettings:
+    """The guide's static settings (`config.ExploreConfig`'s guide fields)."""
+
+    arrive: float = 0.035  # a leg's place is reached this close (m)
+    spin: float = 1.0  # the turns' wheel speed at most (a fraction of full speed)
+    face_place: bool = False  # arrived: turn to the place's own heading
+    turn_around: bool = False  # first turn once around on the spot
+    dock: bool = False  # the turn around ends on the heading it began with (legs from one dock)
+
+    @classmethod
+    def of(cls, explore) -> "GuideSettings":
+        return cls(arrive=explore.guide_arrive, spin=explore.guide_spin, face_place=explore.guide_face_place,
+                   turn_around=explore.guide_turn_around, dock=explore.guide_dock)
+
+
+def guide_move(pose: Array, way: Array, driven: Array, turned: Array, route: Array, target: Array, heading: Array,
+               clockwise: Array, first_spin: Array | float, guide: GuideSettings) -> tuple[Array, Array, Array]:
+    """(action, waypoint index, driven): one move of the guide's leg (Sec. 5.6) along `route`
+    [W, 2] to `target` (x, y), after `turned` rad of its turn around: turn once around first
+    (the first spin move at `first_spin` of the speed), then head for waypoint `way` (the
+    next one once within `WAYPOINT_REACH`) turning in the guide's direction only to face it
+    the first time, the shorter way once it has `driven` toward it, for waypoints before the
+    place, and within `NEAR_PLACE` of it (a wheel slip made it miss), and on arriving face
+    the place's `heading` (with `face_place`); zero once it is there."""
+    way = jnp.where((way < route.shape[0] - 1) & (jnp.linalg.norm(route[way] - pose[:2]) < WAYPOINT_REACH), way + 1, way)
+    action = guide_action(pose, route[way], clockwise, arrive=guide.arrive, max_spin=guide.spin,
+                          shortest=jnp.any(route[way] != target) | driven | (jnp.linalg.norm(target - pose[:2]) < NEAR_PLACE))
+    if guide.face_place:
+        arrived = jnp.linalg.norm(target - pose[:2]) < guide.arrive
+        action = jnp.where(arrived, face_action(pose, heading), action)
+    circling = guide.turn_around & (turned < 2 * jnp.pi)
+    speed = guide.spin * jnp.where(turned == 0, first_spin, 1.0)
+    if guide.dock:  # the last spin move lands on the dock's heading
+        speed = jnp.clip((2 * jnp.pi - turned) / TURN_PER_MOVE, 0.02, speed)
+    action = jnp.where(circling, spin_action(clockwise, speed), action)
+    return action, way, driven | (action[0] + action[1] > 0.5)

@@ -12,6 +12,8 @@ guide alone, never for a navigator.
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 import numpy as np
 
@@ -150,14 +152,73 @@ def length(start, route: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
-def budgets(model: mujoco.MjModel, start, goals, move_length: float, spin: float) -> tuple[int, int]:
-    """(guide leg moves, navigation moves) that the arena's longest route from `start` needs:
-    a leg turns once around (at `spin` of full speed, 2.4 rad a move at full speed) then
-    drives 1.5 × the route (turns and steering on the way) with 8 moves to spare; a
-    navigation run may take 2.5 × the route (heading corrections, a look around at the
-    start) and 16 moves more. `move_length` is a straight move's metres."""
-    longest = max(length(start, r) for r in plan(model, start, goals))
-    turn = int(np.ceil(2 * np.pi / (2.4 * spin)))
-    return (turn + int(np.ceil(1.5 * longest / move_length)) + 8,
-            int(np.ceil(2.5 * longest / move_length)) + 16)
+def leg_moves(routes, headings, start, guide, move_length: float, starts: int = 8, limit: int = 400) -> np.ndarray:
+    """[P] moves the guide's leg to each place needs (`policies.guide_move`) along its
+    route `routes` [P, W, 2] to face the place's heading `headings` [P], from `start` (x, y)
+    at the worst of `starts` initial headings and both turning directions: a kinematic
+    differential drive (a move drives `move_length` m at full speed and turns
+    `policies.TURN_PER_MOVE` rad a full-speed spin), no physics. `limit` where it never
+    arrives."""
+    import jax
+    import jax.numpy as jnp
 
+    routes = jnp.asarray(routes, jnp.float32)
+    p = routes.shape[0]
+    yaws = jnp.linspace(-np.pi, np.pi, starts, endpoint=False)
+    place, yaw0, clockwise = (a.reshape(-1) for a in jnp.meshgrid(jnp.arange(p), yaws, jnp.array([True, False]),
+                                                                  indexing="ij"))
+    moves = _simulated(routes[place], jnp.asarray(routes)[place, -1], jnp.asarray(headings, jnp.float32)[place],
+                       jnp.asarray(start, jnp.float32), yaw0, clockwise, guide=guide, move_length=float(move_length),
+                       limit=limit)
+    return np.asarray(moves).reshape(p, -1).max(axis=1)
+
+
+@functools.lru_cache(maxsize=None)
+def _simulator():
+    import jax
+
+    return jax.jit(_simulate, static_argnames=("guide", "move_length", "limit"))
+
+
+def _simulated(*args, **settings):
+    return _simulator()(*args, **settings)
+
+
+def _simulate(route, target, heading, start, yaw0, clockwise, guide, move_length, limit):
+    import jax
+    import jax.numpy as jnp
+
+    from soiam_jax.world import policies
+
+    def one(route, target, heading, yaw0, clockwise):
+        def move(carry, _):
+            pose, turned, way, driven, done_at, t = carry
+            action, way, driven = policies.guide_move(pose, way, driven, turned, route, target, heading, clockwise, 1.0,
+                                                      guide)
+            forward = move_length * (action[0] + action[1]) / 2
+            turn = policies.TURN_PER_MOVE * (action[1] - action[0]) / 2
+            mid = pose[2] + turn / 2
+            after = jnp.stack([pose[0] + forward * jnp.cos(mid), pose[1] + forward * jnp.sin(mid),
+                               jnp.angle(jnp.exp(1j * (pose[2] + turn)))])
+            turned = turned + jnp.where(guide.turn_around & (turned < 2 * jnp.pi),
+                                        policies.turned(pose, after, clockwise), 0.0)
+            done_at = jnp.where((done_at == limit) & jnp.all(action == 0), t, done_at)
+            return (after, turned, way, driven, done_at, t + 1), None
+
+        pose = jnp.concatenate([start, yaw0[None]])
+        (*_, done_at, _), _ = jax.lax.scan(move, (pose, jnp.float32(0), jnp.int32(0), jnp.bool_(False), jnp.int32(limit),
+                                                      jnp.int32(0)),
+                                                None, length=limit)
+        return done_at
+
+    return jax.vmap(one)(route, target, heading, yaw0, clockwise)
+
+
+def budgets(leg: int, floor_leg: int, floor_nav: int) -> tuple[int, int]:
+    """(guide leg moves, navigation moves) for an arena whose slowest simulated leg
+    (`leg_moves`, within a move of the physics without wheel slip) takes `leg` moves: a
+    tenth more and 2 to spare (wheel slip, the drive's turn rate); a navigation run may take
+    a quarter more than a leg (heading corrections, a look around at the start). Never
+    below the floors."""
+    legs = max(floor_leg, int(np.ceil(1.1 * leg)) + 2)
+    return legs, max(floor_nav, int(np.ceil(1.25 * legs)))
