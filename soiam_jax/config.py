@@ -170,6 +170,7 @@ class NavConfig:
     heading_gate: float = 0.0  # rad; > 0 (with a docked exploration): re-localize only on views facing the dead-reckoned heading
     confirm_start: bool = False  # a robot that believes it starts at its goal backs off one recorded move and returns
     arrive_tracked: bool = False  # declare arrival only at a goal view reached as the plan expected, not by re-localizing onto it
+    track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
 
     def __post_init__(self):
         problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),

@@ -39,6 +39,6 @@ def make(nav: NavConfig, knowledge: Knowledge, goal_mask) -> Navigator:
                                recognise=nav.recognise, link_heading=nav.link_heading, home_search=nav.home_search,
                                distinctive=nav.distinctive, sure_arrival=nav.sure_arrival,
                                sequence=nav.sequence, heading_gate=nav.heading_gate,
-                               confirm_start=nav.confirm_start, arrive_tracked=nav.arrive_tracked,
+                               confirm_start=nav.confirm_start, arrive_tracked=nav.arrive_tracked, track_absolute=nav.track_absolute,
                                min_correction=float(repeat.RAD_PER_PX * 0.75) if nav.correct_heading else float("inf"))
     raise ValueError(f"unknown navigator {nav.navigator!r}")

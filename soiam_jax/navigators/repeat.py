@@ -64,7 +64,7 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
-                          "heading_gate", "confirm_start"))
+                          "heading_gate", "confirm_start", "arrive_tracked", "track_absolute"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -87,6 +87,7 @@ class RepeatNavigator:
     heading_gate: float = 0.0  # rad; > 0: re-localize only on views that face within this of the dead-reckoned heading
     confirm_start: bool = False  # believed at the goal before moving: back off `CONFIRM_MOVES` first
     arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
+    track_absolute: bool = False  # keep to the expected view only within `track_ratio` × the map's scale
 
     def init(self, key: Array):
         """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
@@ -111,8 +112,8 @@ class RepeatNavigator:
         dmin, smin = jnp.min(d, axis=1), jnp.argmin(d, axis=1) - self.max_shift
         best = jnp.min(dmin)
         d_expected = dmin[jnp.maximum(expected, 0)]
-        tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale)
-                                      | (d_expected <= self.candidate_ratio * best))
+        relative = jnp.bool_(False) if self.track_absolute else d_expected <= self.candidate_ratio * best
+        tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
         came_from = jnp.where(acted_at == expected, -1, acted_at)  # the view the failed move left (none: a turn)
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
