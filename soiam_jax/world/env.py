@@ -147,11 +147,15 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
 
 
 def _shareable(model: mujoco.MjModel, mx: mjx.Model) -> mjx.Model:
-    """`mx` with two host arrays that MJX keeps static, and nothing here reads in a program,
-    set to zeros: the texels (the camera samples its own tables, `camera.make_camera`) and,
-    in a model without heightfields, the heightfield bounds (geom radii). Otherwise arenas
-    of one structure with other posters or box sizes would trace to other programs."""
+    """`mx` with host arrays that MJX keeps static set to zeros: the texels (the camera
+    samples its own tables, `camera.make_camera`), in a model without heightfields the
+    heightfield bounds (geom radii), and the sites' same-frame shortcut flags. Otherwise
+    arenas of one structure with other posters, box sizes or site positions would trace to
+    other programs."""
     mx = mx.replace(tex_data=np.zeros_like(np.asarray(mx.tex_data)))
+    # A site that happens to sit on its body's frame is flagged so (a shortcut of the site
+    # kinematics); without the flag its pose is computed in full, to the same value.
+    mx = mx.replace(site_sameframe=np.zeros_like(np.asarray(mx.site_sameframe)))
     impl = getattr(mx, "_impl", None)
     if model.nhfield == 0 and impl is not None and hasattr(impl, "geom_rbound_hfield"):
         mx = mx.replace(_impl=impl.replace(geom_rbound_hfield=np.zeros_like(impl.geom_rbound_hfield)))
