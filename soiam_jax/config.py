@@ -218,7 +218,7 @@ LEGACY_NAMES = {
     "nav_moves": "nav.moves", "nav_image_noise": "nav.image_noise", "nav_brightness": "nav.brightness",
     **{n: f"nav.{n}" for n in ("sigma", "goal_by", "word_binding", "perception", "failure_penalty",
                                "hypotheses", "goal_hypotheses", "localize_on_map")},
-    **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "spawn_jitter", "queries_per_place", "baseline")},
+    **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "queries_per_place", "baseline")},
 }
 
 

@@ -36,7 +36,8 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
            "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "nav.goal_ratio",
            "explore.guide_face_place", "nav.home_search", "nav.spots", "nav.distinctive",
            "nav.sure_arrival", "nav.sequence", "explore.guide_dock", "nav.heading_gate",
-           "nav.confirm_start", "explore.guide_leg_fit", "nav.moves_fit"}  # fields earlier versions did not have
+           "nav.confirm_start", "explore.guide_leg_fit", "nav.moves_fit", "eval.spawn_jitter", "nav.arrive_tracked",
+           "nav.track_absolute"}  # fields earlier versions did not have
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config
