@@ -85,7 +85,7 @@ class ExploreConfig:
     wander_steer: float = 0.3  # the wander's largest wheel slow-down on an arc
     guide_targets: tuple = ()  # guided legs visit these places in turn; () = every place
     guide_leg_moves: int = 12  # moves per guided leg, each from the spawn
-    guide_leg_fit: bool = False  # legs as long as the arena's longest route needs, at least guide_leg_moves (`routes.budgets`)
+    guide_leg_fit: bool = False  # legs as long as the guide's slowest leg needs, at least guide_leg_moves (`routes.leg_moves`)
     guide_arrive: float = 0.035  # a leg stops this close (m) to the place's site (> half a move)
     guide_turn_around: bool = False  # each leg first turns the robot once around at the centre (Sec. 5.6)
     guide_spin: float = 1.0  # the guide's turning speed, a fraction of full wheel speed
@@ -136,10 +136,10 @@ class NavConfig:
 
     navigator: Navigator = "paper"  # the paper's rule, or "repeat": teach and repeat over views (soiam_jax.navigators)
     moves: int = 20  # the move budget of one task
-    moves_fit: bool = False  # at least `moves`, more where the arena's longest route needs it (`routes.budgets`)
+    moves_fit: bool = False  # at least `moves`, a quarter more than the guide's legs where they are longer (`routes.budgets`)
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
     goal_by: GoalBy = "image"  # goals given as the image seen at the place, or as its word
-    word_binding: WordBinding = "views"  # words bound to views shown with them, or to images taken there
+    word_binding: WordBinding = "views"  # words bound to views shown with them, or ("visit") where the guide named the place
     perception: Perception = "camera"  # or "oracle": the exploration view nearest the true pose (ablation)
     failure_penalty: float = 0.0  # extra cost of a fragment seen to fail, when replanning (0: the paper)
     hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)

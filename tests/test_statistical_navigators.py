@@ -33,7 +33,7 @@ def tour():
     the metrics (paper, repeat, commands) and the world."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat", "eval.baseline": False})
-    commands = protocols.EXP3_TOUR.config("full")
+    commands = protocols.EXP3_TOUR.config("full", [f"world.action_noise={paper.world.action_noise}"])  # Exp 4's wheels
     world = experiment.load_world(paper)
     explore = jax.jit(jax.vmap(lambda k: experiment.explore_seed(world, paper, k)))
     papers, firsts = (jax.jit(jax.vmap(lambda k, s, t, cs=cs: experiment.evaluate_navigators(world, paper, cs, k, s, t)))

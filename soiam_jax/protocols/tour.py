@@ -2,9 +2,11 @@
 
 The guide drives one leg from the centre to every place of the arena in turn, each leg
 first turning the robot once around at the centre (Experiment 4's exploration, Sec. 5.6,
-applied to any arena): 32 moves a leg, so 32 × places moves in all. Then the robot starts
-at the spawn site facing anywhere and is sent to each place, the goal given by the image
-seen there. The paper's navigator on the same tour takes its best options (Exp 4's).
+applied to any arena) and ending when the robot stands at the place facing it (at least
+32 moves a leg, fitted to the guide's slowest leg). The wheels slip by a relative 5 %.
+Then the robot starts within 5 cm of the spawn site facing anywhere and is sent to each
+place, the goal given by the image seen there; it declares arrival only at a goal view it
+reached as planned. The paper's navigator on the same tour takes its best options (Exp 4's).
 """
 
 from soiam_jax.protocols.base import Protocol
