@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     import jax
     import numpy as np
 
-    from soiam_jax import experiment, family, programs, protocols, splits, stats, sweep
+    from soiam_jax import experiment, family, programs, protocols, splits, sweep
 
     programs.enable_cache()
     split_name = args.split or splits.REPORTING_DEFAULT
@@ -100,7 +100,7 @@ def main(argv=None) -> int:
             arenas.append({"index": index, "key": split.arena_key(index), "places": list(words),
                            **{k: merged[k][rows].astype(float if k == "spl" else int).tolist()
                               for k in ("success", "false_arrival", "stopped_near", "spl", "outcome")}})
-    summary = summarize(arenas, stats)
+    summary = summarize(arenas)
     arenas.sort(key=lambda r: r["index"])
     results = {"split": split_name, "protocol": protocol.name, "seeds": args.seeds, "first": args.first,
                "overrides": overrides, "summary": summary, "timing": timing, "arenas": arenas,
@@ -112,10 +112,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def summarize(arenas: list[dict], stats) -> dict:
+def summarize(arenas: list[dict]) -> dict:
     """Success, false arrivals and stops near the goal over every run (Wilson intervals), SPL
     (mean interval), and the mean success of the worst tenth of arenas."""
     import numpy as np
+
+    from soiam_jax import stats
 
     def flat(k):
         return np.concatenate([np.asarray(a[k], float).reshape(-1) for a in arenas])

@@ -159,7 +159,6 @@ def leg_moves(routes, headings, start, guide, move_length: float, starts: int = 
     differential drive (a move drives `move_length` m at full speed and turns
     `policies.TURN_PER_MOVE` rad a full-speed spin), no physics. `limit` where it never
     arrives."""
-    import jax
     import jax.numpy as jnp
 
     routes = jnp.asarray(routes, jnp.float32)
@@ -167,7 +166,7 @@ def leg_moves(routes, headings, start, guide, move_length: float, starts: int = 
     yaws = jnp.linspace(-np.pi, np.pi, starts, endpoint=False)
     place, yaw0, clockwise = (a.reshape(-1) for a in jnp.meshgrid(jnp.arange(p), yaws, jnp.array([True, False]),
                                                                   indexing="ij"))
-    moves = _simulated(routes[place], jnp.asarray(routes)[place, -1], jnp.asarray(headings, jnp.float32)[place],
+    moves = _simulator()(routes[place], routes[place, -1], jnp.asarray(headings, jnp.float32)[place],
                        jnp.asarray(start, jnp.float32), yaw0, clockwise, guide=guide, move_length=float(move_length),
                        limit=limit)
     return np.asarray(moves).reshape(p, -1).max(axis=1)
@@ -178,10 +177,6 @@ def _simulator():
     import jax
 
     return jax.jit(_simulate, static_argnames=("guide", "move_length", "limit"))
-
-
-def _simulated(*args, **settings):
-    return _simulator()(*args, **settings)
 
 
 def _simulate(route, target, heading, start, yaw0, clockwise, guide, move_length, limit):
