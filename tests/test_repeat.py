@@ -2,6 +2,8 @@
 against a hand-built exploration, its components, the goal views, and the on-the-spot turn
 against the simulator's ground truth."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -213,7 +215,7 @@ def test_sure_arrival_does_not_arrive_while_a_look_alike_outside_the_goal_explai
         nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, sure_arrival=sure,
                                      min_correction=float("inf"))
         carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[2]))
-        assert int(carry[0]) == outcome
+        assert int(carry.outcome) == outcome
         np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)
 
 
@@ -229,9 +231,9 @@ def test_sequence_keeps_to_the_look_alike_one_move_from_where_the_robot_was():
     for sequence, last_at, want in ((False, 0, {1, 6}), (True, 0, {1, 6} & {0, 1}), (True, 8, {1, 6})):
         nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, sequence=sequence)
         carry = nav.init(jax.random.key(0))
-        carry = carry[:8] + (jnp.arange(9) == last_at,) + carry[9:]  # the last candidates
+        carry = dataclasses.replace(carry, candidates=jnp.arange(9) == last_at)
         carry, _ = nav.decide(carry, jnp.asarray(strips[1]))
-        assert set(np.flatnonzero(np.asarray(carry[8]))) == want, (sequence, last_at)
+        assert set(np.flatnonzero(np.asarray(carry.candidates))) == want, (sequence, last_at)
 
 
 def test_leg_headings_sum_each_legs_recorded_turns_against_a_numpy_reference():
@@ -287,9 +289,9 @@ def test_the_heading_gate_keeps_the_look_alike_that_faces_the_dead_reckoned_head
     assert abs(facing[8] - facing[0]) > 0.6
     for robot_heading, want in ((facing[0], {0}), (facing[8], {8}), (np.nan, {0, 8})):
         carry = nav.init(jax.random.key(0))
-        carry = carry[:9] + (jnp.float32(robot_heading),) + carry[10:]
+        carry = dataclasses.replace(carry, heading=jnp.float32(robot_heading))
         carry, _ = nav.decide(carry, jnp.asarray(strips[0]))
-        assert set(np.flatnonzero(np.asarray(carry[8]))) == want, robot_heading  # the candidates
+        assert set(np.flatnonzero(np.asarray(carry.candidates))) == want, robot_heading
 
 
 def test_a_start_believed_at_the_goal_backs_off_before_it_can_arrive():
@@ -303,5 +305,5 @@ def test_a_start_believed_at_the_goal_backs_off_before_it_can_arrive():
         nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, confirm_start=confirm,
                                      min_correction=float("inf"))
         carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[6]))
-        assert int(carry[0]) == outcome
+        assert int(carry.outcome) == outcome
         np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)

@@ -18,6 +18,8 @@ Options, each off at the paper's value (docs/findings.md has their measurements)
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 
@@ -66,6 +68,19 @@ def as_penalty(failure_penalty):
     return jnp.asarray(failure_penalty, jnp.float32)
 
 
+@pytree_dataclass()
+class PaperCarry:
+    """What the paper's navigator carries from one image to the next."""
+
+    outcome: Array  # int32 RUNNING until the run ends, then its outcome
+    plan: graph.Plan  # the plan being followed
+    fragment: Array  # int32 index in `plan.nodes` of the next fragment to replay
+    moves: Array  # int32 moves made
+    replans: Array  # int32 plans made after the first (arrival mismatches)
+    first_plan: graph.Plan  # the plan made at the start
+    failed: Array  # [FAILED_EDGES, 2] int32 recent failed fragments (from, to; capacity: none)
+
+
 @pytree_dataclass(static=("max_moves", "hypotheses"))
 class PaperNavigator:
     """The paper's rule over `knowledge`, to the goal places `goal_mask` [C] bool."""
@@ -77,17 +92,19 @@ class PaperNavigator:
     max_moves: int
     hypotheses: int = 1
 
-    def init(self, key: Array):
-        """(outcome, plan, fragment, moves, replans, first plan, failed fragments)."""
+    def init(self, key: Array) -> PaperCarry:
+        """Running, no plan yet, no failures remembered."""
         del key  # the paper's rule is deterministic
         k = self.knowledge
         plan0 = empty_plan(k.places.capacity, k.the_map.action.shape[-1])
         no_failures = jnp.full((FAILED_EDGES, 2), k.places.capacity, jnp.int32)
-        return (jnp.int32(RUNNING), plan0, jnp.int32(0), jnp.int32(0), jnp.int32(0), plan0, no_failures)
+        return PaperCarry(outcome=jnp.int32(RUNNING), plan=plan0, fragment=jnp.int32(0), moves=jnp.int32(0),
+                          replans=jnp.int32(0), first_plan=plan0, failed=no_failures)
 
-    def decide(self, carry, image: Array):
+    def decide(self, carry: PaperCarry, image: Array):
         """Localize the image, check the arrival, replan if needed, pick the next action."""
-        outcome, plan, fragment, moves, replans, first, failed = carry
+        outcome, plan, fragment, moves = carry.outcome, carry.plan, carry.fragment, carry.moves
+        replans, first, failed = carry.replans, carry.first_plan, carry.failed
         k = self.knowledge
         c = k.places.capacity
         running = outcome == RUNNING
@@ -119,9 +136,9 @@ class PaperNavigator:
         go = go & budget_left
         action = jnp.where(go, plan.actions[jnp.clip(fragment, 0, c - 1)], 0.0)
         step = go.astype(jnp.int32)
-        carry = (outcome, plan, fragment + step, moves + step, replans, first, failed)
+        carry = dataclasses.replace(carry, outcome=outcome, plan=plan, fragment=fragment + step, moves=moves + step,
+                                    replans=replans, first_plan=first, failed=failed)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
-    def summary(self, carry) -> dict:
-        outcome, _, _, moves, replans, first, _ = carry
-        return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
+    def summary(self, carry: PaperCarry) -> dict:
+        return dict(outcome=carry.outcome, moves=carry.moves, replans=carry.replans, first_plan=carry.first_plan)

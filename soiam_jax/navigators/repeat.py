@@ -63,6 +63,23 @@ def turn_action(angle: Array, seconds: float = 0.5) -> Array:
     return jnp.stack([-u, u])
 
 
+@pytree_dataclass()
+class RepeatCarry:
+    """What the repeat navigator carries from one image to the next."""
+
+    outcome: Array  # int32 RUNNING until the run ends, then its outcome
+    moves: Array  # int32 moves made
+    replans: Array  # int32 times the expected view was lost
+    expected: Array  # int32 the view the last move was expected to lead to (-1 none)
+    acted_at: Array  # int32 the view the robot last acted from (-1 none)
+    failed: Array  # [FAILED_EDGES, 2] int32 recent failed moves (from, to; N: none)
+    first_plan: graph.Plan  # the plan made at the start
+    searched: Array  # int32 search turns in a row
+    candidates: Array  # [N] bool the views the robot last believed it might be at
+    heading: Array  # float32 heading in the views' frame (NaN: not yet known)
+    backoff: Array  # int32 recorded moves still to back off before the start is confirmed (-1: not started)
+
+
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute"))
 class RepeatNavigator:
@@ -89,18 +106,21 @@ class RepeatNavigator:
     arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
     track_absolute: bool = False  # keep to the expected view only within `track_ratio` × the map's scale
 
-    def init(self, key: Array):
-        """(outcome, moves, replans, expected view, view last acted from, failed fragments, first plan,
-        search turns in a row, last candidates, heading in the views' frame (NaN: not yet known),
-        recorded moves still to back off before the start is confirmed (-1: not started))."""
+    def init(self, key: Array) -> RepeatCarry:
+        """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
         del key
         n = self.goal.shape[0]
-        return (jnp.int32(RUNNING), jnp.int32(0), jnp.int32(0), jnp.int32(-1), jnp.int32(-1),
-                jnp.full((FAILED_EDGES, 2), n, jnp.int32), empty_plan(n, 2), jnp.int32(0), jnp.ones(n, bool),
-                jnp.float32(jnp.nan), jnp.int32(-1))
+        return RepeatCarry(outcome=jnp.int32(RUNNING), moves=jnp.int32(0), replans=jnp.int32(0),
+                           expected=jnp.int32(-1), acted_at=jnp.int32(-1),
+                           failed=jnp.full((FAILED_EDGES, 2), n, jnp.int32), first_plan=empty_plan(n, 2),
+                           searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
+                           backoff=jnp.int32(-1))
 
-    def decide(self, carry, image: Array):
-        outcome, moves, replans, expected, acted_at, failed, first, searched, last, heading, backoff = carry
+    def decide(self, carry: RepeatCarry, image: Array):
+        """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
+        outcome, moves, replans, expected, acted_at = carry.outcome, carry.moves, carry.replans, carry.expected, carry.acted_at
+        failed, first, searched, last = carry.failed, carry.first_plan, carry.searched, carry.candidates
+        heading, backoff = carry.heading, carry.backoff
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
@@ -193,12 +213,13 @@ class RepeatNavigator:
             seen_heading = jnp.where(tracking & (moves > 0), vm.heading[here] + offset, heading)
             heading = jnp.where(go, seen_heading + viewmap.action_turn(action), heading)
         backoff = jnp.where(go & (backoff > 0) & ~correct, jnp.where(backing, backoff - 1, 0), backoff)
-        carry = (outcome, moves + step, replans, expected, acted_at, failed, first, searched, last, heading, backoff)
+        carry = dataclasses.replace(carry, outcome=outcome, moves=moves + step, replans=replans, expected=expected,
+                                    acted_at=acted_at, failed=failed, first_plan=first, searched=searched,
+                                    candidates=last, heading=heading, backoff=backoff)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
-    def summary(self, carry) -> dict:
-        outcome, moves, replans, _, _, _, first, _, _, _, _ = carry
-        return dict(outcome=outcome, moves=moves, replans=replans, first_plan=first)
+    def summary(self, carry: RepeatCarry) -> dict:
+        return dict(outcome=carry.outcome, moves=carry.moves, replans=carry.replans, first_plan=carry.first_plan)
 
 
 def goal_zone(view_map: ViewMap, goal: Array, hops: int = 4) -> Array:
