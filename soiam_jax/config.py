@@ -1,13 +1,14 @@
-"""The experiment's static configuration, in five typed groups (docs/design.md, "Configuration").
+"""The experiment's static configuration, in seven typed groups (docs/design.md, "Configuration").
 
     Config(world=WorldConfig(...), explore=ExploreConfig(...), memory=MemoryConfig(...),
-           nav=NavConfig(...), eval=EvalConfig(...))
+           nav=NavConfig(...), paper=PaperConfig(...), repeat=RepeatConfig(...), eval=EvalConfig(...))
 
 Each group is a frozen (hashable) dataclass validated where it is defined: `Literal` fields
 accept only their listed values, counts must be at least 1, and so on, each failure a
 one-line `ValueError`. `Config.with_overrides(["nav.sigma=3"])` applies the CLI's dotted
 `--set` assignments with each field's type; `Config.from_dict` reads the nested form that
-`dataclasses.asdict` writes and the flat form of earlier versions' `config.json`.
+`dataclasses.asdict` writes and the flat form of earlier versions' `config.json`; names a
+field had in another group before (`nav.max_shift`, now `repeat.max_shift`) are still taken.
 Defaults are the sweep's: Experiment 1's arena, the random walk, the paper's navigator.
 """
 
@@ -27,7 +28,6 @@ PlaceUnit = Literal["cluster", "node"]
 GoalBy = Literal["image", "word"]
 WordBinding = Literal["visit", "views"]
 Perception = Literal["camera", "oracle"]
-Navigator = Literal["paper", "repeat"]
 
 
 def _check(group, *, at_least_one=(), positive=(), non_negative=(), fractions=()) -> list[str]:
@@ -132,22 +132,46 @@ class MemoryConfig:
 
 @dataclasses.dataclass(frozen=True)
 class NavConfig:
-    """Goals and closed-loop navigation (Sec. 4.3.2, 5.5); options other than the paper's are off."""
+    """Goals and closed-loop navigation (Sec. 4.3.2, 5.5), shared by every navigator; options
+    other than the paper's are off. Each navigator's own settings are its group (`paper`,
+    `repeat`; `soiam_jax.navigators.registry`)."""
 
-    navigator: Navigator = "paper"  # the paper's rule, or "repeat": teach and repeat over views (soiam_jax.navigators)
+    navigator: str = "paper"  # a registered navigator (`navigators.registry`): the paper's rule, or "repeat" (teach and repeat)
     moves: int = 20  # the move budget of one task
     moves_fit: bool = False  # at least `moves`, a quarter more than the guide's legs where they are longer (`routes.budgets`)
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
     goal_by: GoalBy = "image"  # goals given as the image seen at the place, or as its word
     word_binding: WordBinding = "views"  # words bound to views shown with them, or ("visit") where the guide named the place
     perception: Perception = "camera"  # or "oracle": the exploration view nearest the true pose (ablation)
-    failure_penalty: float = 0.0  # extra cost of a fragment seen to fail, when replanning (0: the paper)
-    hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
     goal_hypotheses: int = 1  # goal places: the k nearest nodes of the goal image (1 = the paper)
     localize_on_map: bool = True  # localize among nodes of map places only (not the paper)
     image_noise: float = -1.0  # image noise while navigating; negative: the same as exploring
     brightness: float = 0.0  # gray-level offset of every image while navigating (a lighting change)
-    # The repeat navigator's pieces (navigators.repeat); each can be turned off to measure it.
+
+    def __post_init__(self):
+        problems = _check(self, at_least_one=("moves", "goal_hypotheses"), positive=("sigma",))
+        if not (isinstance(self.navigator, str) and self.navigator):
+            problems.append(f"navigator must be a registered navigator's name, got {self.navigator!r}")
+        if not -1.0 <= self.brightness <= 1.0:
+            problems.append(f"brightness must be in [-1, 1], got {self.brightness}")
+        _raise(problems, "nav")
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperConfig:
+    """The paper's navigator's own options (Sec. 4.3.2, `navigators.paper`); off at the paper's values."""
+
+    hypotheses: int = 1  # possible current places: the k nearest nodes (1 = the paper)
+    failure_penalty: float = 0.0  # extra cost of a fragment seen to fail, when replanning (0: the paper)
+
+    def __post_init__(self):
+        _raise(_check(self, at_least_one=("hypotheses",), non_negative=("failure_penalty",)), "paper")
+
+
+@dataclasses.dataclass(frozen=True)
+class RepeatConfig:
+    """The repeat navigator's pieces (`navigators.repeat`); each can be turned off to measure it."""
+
     max_shift: int = 8  # views match over horizontal shifts of up to this many pixels (0: the paper's window)
     correct_heading: bool = True  # turn by the matched shift before replaying a recorded move
     candidate_ratio: float = 1.25  # views within this factor of the best distance are possible places
@@ -161,7 +185,7 @@ class NavConfig:
     link_heading: bool = False  # the heading correction also turns by the links a plan passes without a move
     goal_accept: float = 1.0  # a goal image is on the view map only within this × its scale of some view
     goal_ratio: float = 1.0  # a goal image names every view within this × its nearest view's distance
-    repeat_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
+    failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
     distinctive: bool = False  # relocalize only on views with no twin at another heading of their spot
@@ -173,16 +197,13 @@ class NavConfig:
     track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
 
     def __post_init__(self):
-        problems = _check(self, at_least_one=("moves", "hypotheses", "goal_hypotheses"),
-                          positive=("sigma", "candidate_ratio", "recognise", "goal_accept"),
-                          non_negative=("failure_penalty", "repeat_penalty", "view_blur", "heading_gate", "track_ratio"))
+        problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept"),
+                          non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:
             problems.append(f"max_shift must be in 0..8 pixels, got {self.max_shift}")
-        if not -1.0 <= self.brightness <= 1.0:
-            problems.append(f"brightness must be in [-1, 1], got {self.brightness}")
-        _raise(problems, "nav")
+        _raise(problems, "repeat")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -203,9 +224,17 @@ class EvalConfig:
 
 
 GROUPS = {"world": WorldConfig, "explore": ExploreConfig, "memory": MemoryConfig, "nav": NavConfig,
-          "eval": EvalConfig}
+          "paper": PaperConfig, "repeat": RepeatConfig, "eval": EvalConfig}
 
-# Flat field names of earlier versions' config.json -> dotted names (read by `Config.from_dict`).
+# The navigators' own settings lived in `nav` before they had their groups.
+_REPEAT_FIELDS = ("max_shift", "correct_heading", "candidate_ratio", "track_ratio", "links", "link_turns",
+                  "view_blur", "reverse", "remove_mean", "recognise", "link_heading", "goal_accept", "goal_ratio",
+                  "home_search", "spots", "distinctive", "sure_arrival", "sequence", "heading_gate",
+                  "confirm_start", "arrive_tracked", "track_absolute")
+
+# Names of earlier versions -> dotted names: the flat ones of their config.json (read by
+# `Config.from_dict`) and the dotted ones of fields since moved to another group (also taken by
+# `Config.replace` and `Config.with_overrides`, so earlier commands and saved runs still load).
 LEGACY_NAMES = {
     **{n: f"world.{n}" for n in ("scene", "action_seconds", "image_noise", "action_noise", "image_blur",
                                  "texture_filter")},
@@ -216,8 +245,12 @@ LEGACY_NAMES = {
                                   "train_centre", "rules", "place_unit", "age_max", "et_max", "place_capacity",
                                   "action_capacity", "assoc_capacity", "age_threshold")},
     "nav_moves": "nav.moves", "nav_image_noise": "nav.image_noise", "nav_brightness": "nav.brightness",
-    **{n: f"nav.{n}" for n in ("sigma", "goal_by", "word_binding", "perception", "failure_penalty",
-                               "hypotheses", "goal_hypotheses", "localize_on_map")},
+    **{n: f"nav.{n}" for n in ("sigma", "goal_by", "word_binding", "perception", "goal_hypotheses",
+                               "localize_on_map")},
+    **{n: f"paper.{n}" for n in ("failure_penalty", "hypotheses")},
+    **{f"nav.{n}": f"paper.{n}" for n in ("failure_penalty", "hypotheses")},
+    **{f"nav.{n}": f"repeat.{n}" for n in _REPEAT_FIELDS},
+    "nav.repeat_penalty": "repeat.failure_penalty",
     **{n: f"eval.{n}" for n in ("tasks", "success_radius", "start_jitter", "queries_per_place", "baseline")},
 }
 
@@ -246,20 +279,24 @@ class Config:
     explore: ExploreConfig = ExploreConfig()
     memory: MemoryConfig = MemoryConfig()
     nav: NavConfig = NavConfig()
+    paper: PaperConfig = PaperConfig()
+    repeat: RepeatConfig = RepeatConfig()
     eval: EvalConfig = EvalConfig()
 
     def __post_init__(self):
         for name, kind in GROUPS.items():
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Config.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
-        if self.nav.heading_gate > 0 and not self.docked:
-            raise ValueError("nav.heading_gate needs legs that share one frame of headings: the guide with "
+        if self.repeat.heading_gate > 0 and not self.docked:
+            raise ValueError("repeat.heading_gate needs legs that share one frame of headings: the guide with "
                              "explore.guide_dock=True (otherwise each leg's headings start at a random heading)")
 
     def replace(self, values: typing.Mapping[str, typing.Any]) -> "Config":
-        """A copy with dotted fields (`{"nav.sigma": 3.0}`) replaced; each group is validated again."""
+        """A copy with dotted fields (`{"nav.sigma": 3.0}`) replaced; each group is validated again.
+        A field's dotted name of earlier versions (`nav.max_shift`) stands for its own (`moved`)."""
         groups = {name: {} for name in GROUPS}
         for path, value in values.items():
+            path = moved(path)
             group, _, field = path.partition(".")
             if group not in GROUPS or field not in {f.name for f in dataclasses.fields(GROUPS[group])}:
                 raise ValueError(f"unknown config field {path!r}{_suggest(path)}")
@@ -273,7 +310,7 @@ class Config:
         changes = {}
         for item in assignments:
             path, sep, text = item.partition("=")
-            path = path.strip()
+            path = moved(path.strip())
             group, _, field = path.partition(".")
             fields = {f.name for f in dataclasses.fields(GROUPS[group])} if group in GROUPS else set()
             if not sep or field not in fields:
@@ -288,8 +325,9 @@ class Config:
 
     @classmethod
     def from_dict(cls, data: typing.Mapping[str, typing.Any]) -> "Config":
-        """A Config from `dataclasses.asdict` output (JSON lists become tuples), or from the
-        flat field names of earlier versions (`LEGACY_NAMES`). Unknown names are a ValueError."""
+        """A Config from `dataclasses.asdict` output (JSON lists become tuples), or from one
+        mapping of names: the flat ones of earlier versions (`LEGACY_NAMES`) or dotted ones,
+        old or new. Unknown names are a ValueError."""
         def tuples(v):
             return tuple(v) if isinstance(v, list) else v
 
@@ -303,10 +341,10 @@ class Config:
                     raise ValueError(f"config group {group!r} must be an object, got {type(fields).__name__}")
                 flat.update({f"{group}.{k}": tuples(v) for k, v in fields.items()})
             return cls().replace(flat)
-        unknown = sorted(set(data) - set(LEGACY_NAMES))
+        unknown = sorted(set(data) - set(LEGACY_NAMES) - set(cls().flat()))
         if unknown:
             raise ValueError(f"unknown config fields {unknown}")
-        return cls().replace({LEGACY_NAMES[k]: tuples(v) for k, v in data.items()})
+        return cls().replace({LEGACY_NAMES.get(k, k): tuples(v) for k, v in data.items()})
 
     def flat(self) -> dict:
         """{"group.field": value} of every field (for tables and comparisons)."""
@@ -374,6 +412,12 @@ def _task(task: str, words: tuple, num_images: int) -> tuple:
     if ends[1][0] == "spawn":
         raise ValueError(f"task {task!r}: the goal must be a place or a training image")
     return tuple(ends)
+
+
+def moved(path: str) -> str:
+    """A dotted field's name now: `nav.max_shift` -> `repeat.max_shift` (`LEGACY_NAMES`); any
+    other name (flat ones included) as given."""
+    return LEGACY_NAMES[path] if "." in path and path in LEGACY_NAMES else path
 
 
 def _suggest(path: str) -> str:

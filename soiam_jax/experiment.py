@@ -3,8 +3,9 @@
 Explore (random walk or the guide, `rollout`) and learn **online** (`learn`): every move's
 image, action and next image go through the two memory layers and into the associative
 layer in one `lax.scan`, each image once, in the order taken (Fig. 3); then build the map
-and navigate the configured tasks in closed loop (`soiam_jax.navigators`), scored against
-the simulator's ground truth (`soiam_jax.metrics`). `Config` (`soiam_jax.config`) is static
+and navigate the configured tasks in closed loop with the navigator `nav.navigator` names
+(`soiam_jax.navigators.registry`: its setup, goals and episodes), scored against the
+simulator's ground truth (`soiam_jax.metrics`). `Config` (`soiam_jax.config`) is static
 (hashable): close over it; the world is a pytree, an argument of the program (or closed
 over), so every seed and every arena of one structure share one compilation
 (`seed_stages`, `soiam_jax.programs`). Several training phases (Experiment 2) continue from the
@@ -30,7 +31,7 @@ from soiam_jax import encoder as encoder_lib
 from soiam_jax import assoc, batching, features, learner, localize, memory, metrics, navigate, navigators, symbols
 from soiam_jax import views as views_lib
 from soiam_jax.config import Config
-from soiam_jax.navigators import perception, repeat, viewmap
+from soiam_jax.navigators import perception
 from soiam_jax.world import env, policies
 
 Array = jax.Array
@@ -333,43 +334,6 @@ def named_views(trace: Trace, places: int) -> Array:
     return trace.named[None, :] == jnp.arange(places)[:, None]
 
 
-def _view_goals(config: Config, view_map: viewmap.ViewMap, views: Views, trace: Trace, places: int,
-                goal_is_train: Array, goal_index: Array) -> Array:
-    """[T, N] bool: each task's goal as views of the view map (the repeat navigator's). A goal
-    image (a training image or the view at a site) names its nearest views; a word bound by
-    visit names the views where the guide named its place, else its nearest views to the
-    views shown with it (`goal_places` for the memory's form)."""
-    if config.memory.features != "raw":
-        raise ValueError("the repeat navigator matches raw views: it needs memory.features='raw'")
-    p = places
-    place = jnp.minimum(goal_index, p - 1)
-    shift = config.nav.max_shift
-
-    def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
-        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, shift, ratio=config.nav.goal_ratio,
-                                                            accept=config.nav.goal_accept,
-                                                            blur=config.nav.view_blur))(windows),
-                       axis=0)
-
-    train = jax.vmap(lambda k: nearest(trace.windows[k][None]))(goal_index)
-    if config.nav.goal_by == "image":
-        by_place = jax.vmap(lambda i: nearest(views.goal[i][None]))(place)
-    else:
-        shown = jax.vmap(lambda i: nearest(views.bind[i]))(place)
-        visited = named_views(trace, p)[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
-        by_place = jnp.where(jnp.any(visited, axis=1, keepdims=True), visited, shown)
-    return jnp.where(goal_is_train[:, None], train, by_place)
-
-
-def build_view_map(config: Config, trace: Trace) -> viewmap.ViewMap:
-    """The repeat navigator's view map of an exploration under `config.nav` (its pieces:
-    shift matching, smoothing, mean removal, spots, links, reverse moves; `config.docked`)."""
-    nav = config.nav
-    return viewmap.build(trace.strips, trace.move_from, trace.actions, links=nav.links, max_shift=nav.max_shift,
-                         blur=nav.view_blur, reverse=nav.reverse, remove_mean=nav.remove_mean,
-                         link_turns=nav.link_turns, spots=nav.spots, docked=config.docked)
-
-
 def baseline_for(world: env.World, config: Config, target: Array) -> navigators.RandomWalkBaseline:
     """The random-walk baseline of a task to `target` (x, y): exploration's walk
     (`explore.walk`) with the navigator's move budget and the oracle stop at the success radius."""
@@ -406,31 +370,22 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
     goals = jnp.where(goal_is_train, train_goal, clusters_of_place[jnp.minimum(goal_index, len(words) - 1)])
     targets = jnp.where(goal_is_train[:, None], trace.poses[goal_index, :2],
                         sites[jnp.minimum(goal_index, len(words) - 1), :2])
-    # The goal as a set of places: the k nearest nodes of the goal image (k = 1: its place).
-    goal_image = jnp.where(goal_is_train[:, None], trace.centre[goal_index],
-                           views.goal[jnp.minimum(goal_index, len(words) - 1)])
-    near_goal = jax.vmap(lambda x: localize.candidates(state.places, x, sigma, labels,
-                                                       config.nav.goal_hypotheses, among))(goal_image)
-    one_goal = jnp.arange(state.places.capacity)[None, :] == goals[:, None]
-    by_image = goal_is_train | (config.nav.goal_by == "image")
-    named = places_of_place[jnp.minimum(goal_index, len(words) - 1)] | one_goal  # a word names all its places
-    goal_masks = jnp.where(by_image[:, None], near_goal | one_goal, named)
-    view_map = None
-    if config.nav.navigator == "repeat":
-        view_map = build_view_map(config, trace)
-        goal_masks = _view_goals(config, view_map, views, trace, len(words), goal_is_train, goal_index)
-    knowledge = navigators.Knowledge(places=state.places, labels=labels, the_map=the_map, among=among,
-                                     encoder=trace.encoder, view_map=view_map)
+    spec = navigators.registry.get(config.nav.navigator)
+    learned = navigators.Learned(state=state, trace=trace, the_map=the_map, labels=labels, among=among)
+    knowledge = spec.setup(config, learned)
+    goal_masks = spec.goals(config, knowledge, learned, navigators.Goals(
+        is_train=goal_is_train, index=goal_index, cluster=goals, place_sets=places_of_place,
+        named=named_views(trace, len(words)), at_site=views.goal, shown=views.bind))
     perceive = None
     if config.nav.perception == "oracle":
         perceive = functools.partial(perception.oracle_view, shot_poses=trace.poses, shot_windows=trace.windows)
 
     def task(start, goal, goal_mask, target, k):
-        navigator = navigators.make(config.nav, knowledge, goal_mask)
+        navigator = spec.make(config, knowledge, goal_mask)
         baseline = baseline_for(world, config, target) if config.eval.baseline else None
         episode = navigate.run(world, navigator, start, k, baseline=baseline, perceive=perceive)
-        if config.nav.navigator == "paper":  # its goal place is off the memory's map: lost before it starts
-            episode = dataclasses.replace(episode, outcome=jnp.where(goal < 0, navigate.LOST, episode.outcome))
+        if spec.finish is not None:
+            episode = spec.finish(config, episode, goal)
         declared = episode.outcome == navigate.REACHED
         arrival = metrics.arrival_scores(declared, episode.poses, target, radius)
         success, spl, driven = metrics.path_scores(episode.poses, target, radius, declared)
@@ -477,8 +432,8 @@ def run(world: env.World, config: Config, key: Array, state: learner.LearnerStat
 def run_navigators(world: env.World, configs: tuple[Config, ...], key: Array) -> tuple[dict, ...]:
     """Explore + learn once (with `configs[0]`), then evaluate every config on the same
     memories and the same task keys: navigators and their pieces compared on equal terms.
-    The configs may differ only in `nav` and `eval`. One seed; returns each config's
-    `evaluate` output with the shared `trace`."""
+    The configs may differ only in `nav`, `eval` and the navigators' own groups (`paper`,
+    `repeat`). One seed; returns each config's `evaluate` output with the shared `trace`."""
     state, trace = explore_seed(world, configs[0], key)
     return evaluate_navigators(world, configs[0], configs, key, state, trace)
 
@@ -496,7 +451,7 @@ def evaluate_navigators(world: env.World, explored: Config, configs: tuple[Confi
     for c in configs:
         if (c.world, c.explore, c.memory) != (explored.world, explored.explore, explored.memory):
             raise ValueError("run_navigators compares navigation on one exploration: configs may differ "
-                             "only in their nav and eval groups")
+                             "only in their nav, eval and navigators' own groups (paper, repeat)")
     k_eval = jax.random.split(key)[1]
     return tuple(dict(evaluate(world, c, k_eval, state, trace), trace=trace) for c in configs)
 
@@ -533,7 +488,9 @@ def compile_run(config: Config, world: env.World | None = None):
 
 
 def check(config: Config, world: env.World) -> None:
-    """Fail on tasks or guide targets the world does not have, before anything compiles."""
+    """Fail on an unknown navigator, or tasks or guide targets the world does not have, before
+    anything compiles."""
+    navigators.registry.get(config.nav.navigator)
     config.tasks_for(world)
     if config.explore.policy == "guide":
         config.guide_plan(world)

@@ -22,7 +22,7 @@ def test_dotted_overrides_are_typed_and_validated_per_group():
                          (["nav.sigma=inf"], "not finite"), (["eval.baseline=maybe"], "true or false"),
                          (["nav.goal_by=smell"], "nav.goal_by must be one of image, word"),
                          (["nav.moves=0"], "nav.moves must be at least 1"),
-                         (["nav.goal_ratio=0.9"], "goal_ratio must be at least 1"),
+                         (["repeat.goal_ratio=0.9"], "repeat.goal_ratio must be at least 1"),
                          (["explore.policy=guide", "explore.moves=3"], "at least guide_leg_moves"),
                          (["world.image_noise=-1"], "world.image_noise must be finite and >= 0")):
         with pytest.raises(ValueError, match=message):
@@ -31,16 +31,29 @@ def test_dotted_overrides_are_typed_and_validated_per_group():
 
 def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     dotted = {f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)}
-    new = {"nav.navigator", "nav.max_shift", "nav.correct_heading", "nav.candidate_ratio", "nav.track_ratio",
-           "nav.links", "nav.repeat_penalty", "nav.view_blur", "nav.reverse", "nav.remove_mean",
-           "nav.recognise", "nav.link_heading", "nav.link_turns", "nav.goal_accept", "nav.goal_ratio",
-           "explore.guide_face_place", "nav.home_search", "nav.spots", "nav.distinctive",
-           "nav.sure_arrival", "nav.sequence", "explore.guide_dock", "nav.heading_gate",
-           "nav.confirm_start", "explore.guide_leg_fit", "nav.moves_fit", "eval.spawn_jitter", "nav.arrive_tracked",
-           "nav.track_absolute"}  # fields earlier versions did not have
+    new = {"nav.navigator", "explore.guide_face_place", "explore.guide_dock", "explore.guide_leg_fit",
+           "nav.moves_fit", "eval.spawn_jitter"}  # fields no earlier version had under another name
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config
+
+
+def test_fields_moved_to_a_navigators_group_keep_their_old_names():
+    """The navigators' settings lived in `nav`: their old dotted names (commands in
+    docs/findings.md, saved runs' config.json) still land in `paper` and `repeat`."""
+    by_set = Config().with_overrides(["nav.max_shift=3", "nav.repeat_penalty=1.5", "nav.hypotheses=4",
+                                      "nav.failure_penalty=10", "nav.arrive_tracked=true"])
+    assert (by_set.repeat.max_shift, by_set.repeat.failure_penalty, by_set.repeat.arrive_tracked) == (3, 1.5, True)
+    assert (by_set.paper.hypotheses, by_set.paper.failure_penalty) == (4, 10.0)
+    assert by_set == Config().with_overrides(["repeat.max_shift=3", "repeat.failure_penalty=1.5", "paper.hypotheses=4",
+                                              "paper.failure_penalty=10", "repeat.arrive_tracked=true"])
+    nested = Config.from_dict({"nav": {"max_shift": 3, "sigma": 2.0, "repeat_penalty": 1.5, "hypotheses": 4}})
+    assert (nested.repeat.max_shift, nested.repeat.failure_penalty, nested.paper.hypotheses, nested.nav.sigma) == (
+        3, 1.5, 4, 2.0)
+    assert Config.from_dict({"hypotheses": 4, "failure_penalty": 10.0}).paper == by_set.paper  # the flat form
+    assert protocols.TOUR.config("full", ["nav.max_shift=3"]).repeat.max_shift == 3
+    with pytest.raises(ValueError, match="repeat.max_shift must be in 0..8"):
+        Config().with_overrides(["nav.max_shift=9"])
 
 
 def test_a_run_written_by_the_previous_version_still_loads(tmp_path):
@@ -82,9 +95,9 @@ def test_protocols_declare_the_papers_experiments():
 def test_the_heading_gate_needs_a_docked_exploration():
     """Dead-reckoned headings compare views of different legs only when every leg began at
     one dock: without it the config is refused, with it (exp2_tour) it is taken."""
-    with pytest.raises(ValueError, match="nav.heading_gate needs legs that share one frame"):
-        Config().replace({"nav.heading_gate": 0.8})
+    with pytest.raises(ValueError, match="repeat.heading_gate needs legs that share one frame"):
+        Config().replace({"repeat.heading_gate": 0.8})
     config = protocols.get("exp2_tour").config("full")
-    assert config.explore.guide_dock and config.nav.heading_gate == 0.8 and config.nav.confirm_start
+    assert config.explore.guide_dock and config.repeat.heading_gate == 0.8 and config.repeat.confirm_start
     with pytest.raises(ValueError, match="explore.guide_dock=True"):
         config.replace({"explore.guide_dock": False})

@@ -272,12 +272,12 @@ def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
         assert len(ablation.configs(protocols.get(name).config("full", []))) == len(ablation.VARIANTS)
     bare = dict(ablation.VARIANTS)[ablation.VARIANTS[15][0]]
     for name in ("exp4", "tour", "exp3_tour", "exp2_tour"):  # the bare navigator has every piece off everywhere
-        nav = protocols.get(name).config("full", []).replace(bare).nav
-        assert (nav.max_shift, nav.correct_heading, nav.candidate_ratio, nav.track_ratio, nav.view_blur) == (
+        r = protocols.get(name).config("full", []).replace(bare).repeat
+        assert (r.max_shift, r.correct_heading, r.candidate_ratio, r.track_ratio, r.view_blur) == (
             0, False, 1.0, 0.0, 0.0), name
-        assert not any((nav.remove_mean, nav.spots, nav.links, nav.reverse, nav.link_heading, nav.home_search,
-                        nav.distinctive, nav.sure_arrival, nav.sequence, nav.confirm_start)), name
-        assert nav.repeat_penalty == 0.0 and nav.heading_gate == 0.0, name
+        assert not any((r.remove_mean, r.spots, r.links, r.reverse, r.link_heading, r.home_search,
+                        r.distinctive, r.sure_arrival, r.sequence, r.confirm_start)), name
+        assert r.failure_penalty == 0.0 and r.heading_gate == 0.0, name
     for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
         changed = {k for k in settings if settings[k] != bare.get(k)}
         assert 1 <= len(changed) <= 2 and "nav.navigator" not in changed, name

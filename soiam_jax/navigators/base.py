@@ -7,7 +7,8 @@ A navigator is a pytree (its arrays are leaves, its settings static) with three 
     summary = nav.summary(carry)                # outcome, moves, replans, first plan
 
 `decide` reads only the image and the navigator's own memories (what exploration learned:
-`Knowledge`), never the simulator's pose. `navigate.run` drives any navigator in the
+`Knowledge`, or what its setup built from `Learned`), never the simulator's pose; its goal
+comes from the tasks' `Goals` (`navigators.registry`). `navigate.run` drives any navigator in the
 simulator in one `lax.scan`; pieces (perception, filters, execution) compose by wrapping.
 """
 
@@ -17,6 +18,7 @@ import dataclasses
 import typing
 
 import jax
+import jax.numpy as jnp
 
 from soiam_jax import graph, memory
 
@@ -46,7 +48,41 @@ class Knowledge:
     the_map: graph.Map  # the topological map (Sec. 4.3.1)
     among: Array | None  # [C] bool nodes localization may pick (`localize.on_map`), None: all
     encoder: dict | None  # the learned input layer, None for raw pixel windows
-    view_map: typing.Any = None  # every exploration view and its recorded move (`viewmap.ViewMap`), or None
+
+
+@pytree_dataclass()
+class Learned:
+    """What exploration left, from which a navigator sets itself up (`NavigatorSpec.setup`)."""
+
+    state: typing.Any  # the memories (`learner.LearnerState`)
+    trace: typing.Any  # the exploration's images, poses and moves (`experiment.Trace`)
+    the_map: graph.Map  # the memory's topological map (Sec. 4.3.1)
+    labels: Array  # [C] int32 the map place of every memory node (`memory.place_labels`)
+    among: Array | None  # [C] bool nodes localization may pick (`localize.on_map`), None: all
+
+    def knowledge(self) -> Knowledge:
+        """The memory as the paper's navigator reads it."""
+        return Knowledge(places=self.state.places, labels=self.labels, the_map=self.the_map, among=self.among,
+                         encoder=self.trace.encoder)
+
+
+@pytree_dataclass()
+class Goals:
+    """The tasks' goals as the evaluation gives them (`NavigatorSpec.goals` turns them into
+    each navigator's goal masks). T tasks, P places of the world."""
+
+    is_train: Array  # [T] bool: the goal is a training image (else a place of the world)
+    index: Array  # [T] int32 that image's index in the trace, or the place's
+    cluster: Array  # [T] int32 the goal's memory place (-1: off the memory's map)
+    place_sets: Array  # [P, C] bool every memory place a place's word names (`experiment.goal_places`)
+    named: Array  # [P, N] bool the exploration images at which the guide named each place
+    at_site: Array  # [P, D] the view at each place's site (the goal image of a place)
+    shown: Array  # [P, B, D] views of each place shown with its word
+
+    @property
+    def place(self) -> Array:
+        """[T] int32 the goal's place (a training image's index clipped to the places)."""
+        return jnp.minimum(self.index, self.at_site.shape[0] - 1)
 
 
 @pytree_dataclass()

@@ -79,7 +79,7 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     one place seen at the headings its recorded turns give (a panorama): any two of them
     within `SPIN_MAX` are joined by one turn of their heading difference (`spot_headings`).
     Every option defaults to off (the bare map of recorded moves); the repeat navigator's map
-    under a config is `experiment.build_view_map(config, trace)`.
+    under a config is `repeat_spec.view_map(config, trace)`.
     With `docked`, every leg began at one pose (the dock): the views of all legs' first turns
     on the spot are one spot, their headings relative to the dock's, so legs and phases join
     there by odometry even where their images look alike at another heading."""

@@ -16,7 +16,7 @@ import typing
 
 import numpy as np
 
-from soiam_jax.config import Config
+from soiam_jax.config import Config, moved
 
 WHEEL_RADIUS = 0.02  # m, the e-puck's (scenes/epuck.xml)
 
@@ -65,7 +65,7 @@ class Protocol:
         tasks = self._tasks(mode)
         if tasks:
             values["eval.tasks"] = tasks
-        chosen = {o.partition("=")[0].strip() for o in overrides}  # the fields the user set
+        chosen = {moved(o.partition("=")[0].strip()) for o in overrides}  # the fields the user set
         by_legs = mode in self.guide_legs and "explore.moves" not in chosen
         if by_legs:  # the moves follow from the legs below: none yet, so a longer leg passes the checks
             values["explore.moves"] = 10 ** 6

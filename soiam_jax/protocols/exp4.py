@@ -18,8 +18,8 @@ EXP4 = Protocol(
     settings={"world.scene": "exp3_symbols", "explore.policy": "guide", "explore.guide_targets": ROOMS,
               "explore.guide_leg_moves": 32, "explore.guide_turn_around": True, "explore.guide_spin": 0.2,
               "explore.moves": 128, "memory.windows": 1, "memory.train_centre": True,
-              "nav.goal_by": "word", "nav.word_binding": "visit", "nav.hypotheses": 4, "nav.moves": 40,
-              "nav.failure_penalty": 10.0, "eval.tasks": tuple(f"spawn>{r}" for r in ROOMS)},
+              "nav.goal_by": "word", "nav.word_binding": "visit", "paper.hypotheses": 4, "nav.moves": 40,
+              "paper.failure_penalty": 10.0, "eval.tasks": tuple(f"spawn>{r}" for r in ROOMS)},
     guide_legs={"full": 4, "quick": 4},
     paper={"exp4": "about 90 % (Table 2, Sec. 5.7)"},
 )

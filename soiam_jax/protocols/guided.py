@@ -6,7 +6,7 @@ only go where the exploration went. These protocols keep each experiment's arena
 and goals and explore with Experiment 4's guide instead: one leg from the centre to every
 place named by a task, each first turning the robot once around at the centre (32 moves a
 leg). The tasks start at a place, so the navigator drives recorded moves backwards
-(`nav.reverse`) and joins legs where their views match (`nav.links`).
+(`repeat.reverse`) and joins legs where their views match (`repeat.links`).
 """
 
 from soiam_jax.protocols.base import Protocol
@@ -14,7 +14,7 @@ from soiam_jax.protocols.exp3 import COMMANDS
 from soiam_jax.protocols.exp4 import EXP4
 
 GUIDE = {k: v for k, v in EXP4.settings.items() if k.startswith(("explore.", "memory."))}
-REPEAT = {"nav.navigator": "repeat", "nav.reverse": True, "nav.links": True, "nav.moves": 40}
+REPEAT = {"nav.navigator": "repeat", "repeat.reverse": True, "repeat.links": True, "nav.moves": 40}
 
 EXP3_TOUR = Protocol(
     name="exp3_tour",
@@ -30,9 +30,9 @@ EXP2_TOUR = Protocol(
     title="Experiment 2's two phases, each a guided tour",
     section="Sec. 5.4 with Sec. 5.6's exploration",
     settings={**GUIDE, **REPEAT, "world.scene": "exp2_phase1", "explore.guide_targets": ("one", "two"),
-              "eval.tasks": ("one>two", "two>one"), "nav.links": False, "nav.home_search": True,
-              "nav.distinctive": True, "nav.sure_arrival": True,
-              "explore.guide_dock": True, "nav.heading_gate": 0.8, "nav.confirm_start": True},
+              "eval.tasks": ("one>two", "two>one"), "repeat.links": False, "repeat.home_search": True,
+              "repeat.distinctive": True, "repeat.sure_arrival": True,
+              "explore.guide_dock": True, "repeat.heading_gate": 0.8, "repeat.confirm_start": True},
     guide_legs={"full": 2, "quick": 2},
     phases=("exp2_phase1", "exp2_phase2"),
     navigate_in="exp2_open",

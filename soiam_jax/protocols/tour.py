@@ -18,8 +18,8 @@ TOUR = Protocol(
     settings={"world.scene": "exp1_blocks", "explore.policy": "guide", "explore.guide_leg_moves": 32, "explore.guide_leg_fit": True, "nav.moves_fit": True,
               "explore.guide_turn_around": True, "explore.guide_spin": 0.2,
               "explore.guide_face_place": True, "memory.windows": 1,
-              "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "nav.hypotheses": 4,
-              "nav.failure_penalty": 10.0, "nav.arrive_tracked": True,
+              "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "paper.hypotheses": 4,
+              "paper.failure_penalty": 10.0, "repeat.arrive_tracked": True,
               "world.action_noise": 0.05, "eval.spawn_jitter": 0.05},  # wheel slip, and tasks not from the teaching's spot
     quick={"eval.queries_per_place": 2},
     guide_legs={"full": 0, "quick": 0},  # 0: one leg per place of the scene

@@ -1,8 +1,8 @@
 """The navigators and each piece of the repeat navigator, on the same explorations and tasks.
 
-Every variant is a set of `nav` overrides on a protocol's config; all of them navigate the
-same memories with the same task keys (`experiment.run_navigators`), so differences are
-the navigators'. The random walk with an oracle stop is the paper navigator's baseline of
+Every variant is a set of `nav` and `repeat` overrides on a protocol's config; all of them
+navigate the same memories with the same task keys (`experiment.run_navigators`), so
+differences are the navigators'. The random walk with an oracle stop is the paper navigator's baseline of
 the same tasks. Rates are pooled over seeds × tasks with Wilson intervals.
 
 Two views of the repeat navigator's pieces: each piece switched off in turn from the whole
@@ -26,14 +26,14 @@ VARIANTS = (
     ("paper navigator", {"nav.navigator": "paper"}),
     ("paper navigator, perfect recognition (oracle)", {"nav.navigator": "paper", "nav.perception": "oracle"}),
     ("repeat navigator (all pieces)", {"nav.navigator": "repeat"}),
-    ("  without heading correction", {"nav.navigator": "repeat", "nav.correct_heading": False}),
-    ("  without shift matching (the paper's window)", {"nav.navigator": "repeat", "nav.max_shift": 0}),
-    ("  without smoothing", {"nav.navigator": "repeat", "nav.view_blur": 0.0}),
-    ("  without mean removal (lighting-sensitive)", {"nav.navigator": "repeat", "nav.remove_mean": False}),
-    ("  without candidates (nearest view only)", {"nav.navigator": "repeat", "nav.candidate_ratio": 1.0}),
-    ("  without spots (views turned on the spot as separate places)", {"nav.navigator": "repeat", "nav.spots": False}),
-    ("  with loop-closure links", {"nav.navigator": "repeat", "nav.links": True}),
-    ("  with links and reverse moves", {"nav.navigator": "repeat", "nav.links": True, "nav.reverse": True}),
+    ("  without heading correction", {"nav.navigator": "repeat", "repeat.correct_heading": False}),
+    ("  without shift matching (the paper's window)", {"nav.navigator": "repeat", "repeat.max_shift": 0}),
+    ("  without smoothing", {"nav.navigator": "repeat", "repeat.view_blur": 0.0}),
+    ("  without mean removal (lighting-sensitive)", {"nav.navigator": "repeat", "repeat.remove_mean": False}),
+    ("  without candidates (nearest view only)", {"nav.navigator": "repeat", "repeat.candidate_ratio": 1.0}),
+    ("  without spots (views turned on the spot as separate places)", {"nav.navigator": "repeat", "repeat.spots": False}),
+    ("  with loop-closure links", {"nav.navigator": "repeat", "repeat.links": True}),
+    ("  with links and reverse moves", {"nav.navigator": "repeat", "repeat.links": True, "repeat.reverse": True}),
     ("repeat navigator, image noise 0.08 while navigating", {"nav.navigator": "repeat", "nav.image_noise": 0.08}),
     ("repeat navigator, brightness +0.15 while navigating", {"nav.navigator": "repeat", "nav.brightness": 0.15}),
 )
@@ -41,26 +41,26 @@ VARIANTS = (
 # The bare repeat navigator: every piece off, whatever the protocol switches on. Nearest view
 # by the paper's 24-column window, its recorded move replayed open loop, a new plan from the
 # nearest view at every move.
-BARE = {"nav.navigator": "repeat", "nav.max_shift": 0, "nav.correct_heading": False, "nav.candidate_ratio": 1.0,
-        "nav.track_ratio": 0.0, "nav.view_blur": 0.0, "nav.remove_mean": False, "nav.spots": False,
-        "nav.repeat_penalty": 0.0, "nav.links": False, "nav.reverse": False, "nav.link_heading": False,
-        "nav.home_search": False, "nav.distinctive": False, "nav.sure_arrival": False, "nav.sequence": False,
-        "nav.heading_gate": 0.0, "nav.confirm_start": False}
+BARE = {"nav.navigator": "repeat", "repeat.max_shift": 0, "repeat.correct_heading": False, "repeat.candidate_ratio": 1.0,
+        "repeat.track_ratio": 0.0, "repeat.view_blur": 0.0, "repeat.remove_mean": False, "repeat.spots": False,
+        "repeat.failure_penalty": 0.0, "repeat.links": False, "repeat.reverse": False, "repeat.link_heading": False,
+        "repeat.home_search": False, "repeat.distinctive": False, "repeat.sure_arrival": False, "repeat.sequence": False,
+        "repeat.heading_gate": 0.0, "repeat.confirm_start": False}
 _ALONE = "  + "
 
 VARIANTS += (
-    ("  without tracking beyond the candidates", {"nav.navigator": "repeat", "nav.track_ratio": 0.0}),
-    ("  without the cost of a failed move", {"nav.navigator": "repeat", "nav.repeat_penalty": 0.0}),
+    ("  without tracking beyond the candidates", {"nav.navigator": "repeat", "repeat.track_ratio": 0.0}),
+    ("  without the cost of a failed move", {"nav.navigator": "repeat", "repeat.failure_penalty": 0.0}),
     ("repeat navigator, no pieces (nearest view, its recorded move, replan)", BARE),
-    (f"{_ALONE}shift matching alone", {**BARE, "nav.max_shift": 8}),
-    (f"{_ALONE}shift matching and heading correction", {**BARE, "nav.max_shift": 8, "nav.correct_heading": True}),
-    (f"{_ALONE}candidates alone (the expected view kept while it is one)", {**BARE, "nav.candidate_ratio": 1.25}),
-    (f"{_ALONE}tracking the expected view alone", {**BARE, "nav.track_ratio": 0.5}),
-    (f"{_ALONE}smoothing alone", {**BARE, "nav.view_blur": 0.5}),
-    (f"{_ALONE}mean removal alone", {**BARE, "nav.remove_mean": True}),
-    (f"{_ALONE}spots alone", {**BARE, "nav.spots": True}),
-    (f"{_ALONE}the cost of a failed move alone", {**BARE, "nav.repeat_penalty": 3.0}),
-    (f"{_ALONE}loop-closure links alone", {**BARE, "nav.links": True}),
+    (f"{_ALONE}shift matching alone", {**BARE, "repeat.max_shift": 8}),
+    (f"{_ALONE}shift matching and heading correction", {**BARE, "repeat.max_shift": 8, "repeat.correct_heading": True}),
+    (f"{_ALONE}candidates alone (the expected view kept while it is one)", {**BARE, "repeat.candidate_ratio": 1.25}),
+    (f"{_ALONE}tracking the expected view alone", {**BARE, "repeat.track_ratio": 0.5}),
+    (f"{_ALONE}smoothing alone", {**BARE, "repeat.view_blur": 0.5}),
+    (f"{_ALONE}mean removal alone", {**BARE, "repeat.remove_mean": True}),
+    (f"{_ALONE}spots alone", {**BARE, "repeat.spots": True}),
+    (f"{_ALONE}the cost of a failed move alone", {**BARE, "repeat.failure_penalty": 3.0}),
+    (f"{_ALONE}loop-closure links alone", {**BARE, "repeat.links": True}),
 )
 RANDOM_WALK = "random walk, oracle stop"
 PAPER_NAVIGATOR, REPEAT_NAVIGATOR = VARIANTS[0][0], VARIANTS[2][0]  # the two navigators' rows, by name

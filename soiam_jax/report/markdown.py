@@ -243,8 +243,8 @@ def _exp4(R: dict, configs: dict) -> list[str]:
             f"({', '.join(c.explore.guide_targets)}), turning clockwise for odd box numbers (\"turning the robot around; then "
             f"guiding the robot to a box\"). Words are bound to "
             f"{'the images taken at the box' if c.nav.word_binding == 'visit' else 'views of the box shown with them'}; "
-            f"{c.memory.windows} training window(s) per image; {c.nav.hypotheses} place hypotheses while navigating; "
-            f"failed fragments cost {c.nav.failure_penalty:g} more when replanning; {c.nav.moves} moves per task "
+            f"{c.memory.windows} training window(s) per image; {c.paper.hypotheses} place hypotheses while navigating; "
+            f"failed fragments cost {c.paper.failure_penalty:g} more when replanning; {c.nav.moves} moves per task "
             f"(`protocols.EXP4`). Test: start at the centre facing a random direction, goal given by the "
             f"room's name. The paper's per-room values of Table 2 are not in the text we have; Sec. 5.7 gives about "
             f"90 % overall.\n")

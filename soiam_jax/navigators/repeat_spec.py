@@ -1,0 +1,68 @@
+"""The repeat navigator in an experiment: its view map, goals as views, and settings.
+
+It reads the exploration's own views (`viewmap.ViewMap`, built under `Config.repeat`, a
+`config.RepeatConfig`), not the memory. A goal image names its nearest views
+(`repeat.goal_views`); a word bound by visit the views where the guide named its place,
+else the views nearest to the views shown with it.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from soiam_jax.navigators import repeat, viewmap
+from soiam_jax.navigators.base import Goals, Learned
+from soiam_jax.navigators.repeat import RepeatNavigator
+
+Array = jax.Array
+
+
+def setup(config, learned: Learned) -> viewmap.ViewMap:
+    """The view map of the exploration (`view_map`); the views are raw pixels."""
+    if config.memory.features != "raw":
+        raise ValueError("the repeat navigator matches raw views: it needs memory.features='raw'")
+    return view_map(config, learned.trace)
+
+
+def view_map(config, trace) -> viewmap.ViewMap:
+    """The view map of an exploration `trace` under `config.repeat` (its pieces: shift
+    matching, smoothing, mean removal, spots, links, reverse moves; `config.docked`)."""
+    r = config.repeat
+    return viewmap.build(trace.strips, trace.move_from, trace.actions, links=r.links, max_shift=r.max_shift,
+                         blur=r.view_blur, reverse=r.reverse, remove_mean=r.remove_mean,
+                         link_turns=r.link_turns, spots=r.spots, docked=config.docked)
+
+
+def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> Array:
+    """[T, N] bool: each task's goal as views of the view map (module doc)."""
+    r = config.repeat
+
+    def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
+        return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, r.max_shift, ratio=r.goal_ratio,
+                                                            accept=r.goal_accept, blur=r.view_blur))(windows),
+                       axis=0)
+
+    place = tasks.place
+    train = jax.vmap(lambda k: nearest(learned.trace.windows[k][None]))(tasks.index)
+    if config.nav.goal_by == "image":
+        by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None]))(place)
+    else:
+        shown = jax.vmap(lambda i: nearest(tasks.shown[i]))(place)
+        visited = tasks.named[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
+        by_place = jnp.where(jnp.any(visited, axis=1, keepdims=True), visited, shown)
+    return jnp.where(tasks.is_train[:, None], train, by_place)
+
+
+def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator:
+    """Teach and repeat over `view_map` to the goal views `goal_mask` [N]."""
+    r = config.repeat
+    return RepeatNavigator(view_map=view_map, goal=goal_mask, max_moves=config.nav.moves,
+                           max_shift=r.max_shift, candidate_ratio=r.candidate_ratio,
+                           track_ratio=r.track_ratio, failure_penalty=r.failure_penalty, blur=r.view_blur,
+                           recognise=r.recognise, link_heading=r.link_heading, home_search=r.home_search,
+                           distinctive=r.distinctive, sure_arrival=r.sure_arrival,
+                           sequence=r.sequence, heading_gate=r.heading_gate,
+                           confirm_start=r.confirm_start, arrive_tracked=r.arrive_tracked,
+                           track_absolute=r.track_absolute,
+                           min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"))
