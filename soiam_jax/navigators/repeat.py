@@ -70,7 +70,7 @@ class RepeatCarry:
     outcome: Array  # int32 RUNNING until the run ends, then its outcome
     moves: Array  # int32 moves made
     replans: Array  # int32 times the expected view was lost
-    expected: Array  # int32 the view the last move was expected to lead to (-1 none)
+    expected: Array  # int32 the view the robot expects to see next (-1 none)
     acted_at: Array  # int32 the view the robot last acted from (-1 none)
     failed: Array  # [FAILED_EDGES, 2] int32 recent failed moves (from, to; N: none)
     first_plan: graph.Plan  # the plan made at the start
@@ -118,9 +118,9 @@ class RepeatNavigator:
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
-        outcome, moves, replans, expected, acted_at = carry.outcome, carry.moves, carry.replans, carry.expected, carry.acted_at
-        failed, first, searched, last = carry.failed, carry.first_plan, carry.searched, carry.candidates
-        heading, backoff = carry.heading, carry.backoff
+        outcome, moves, replans, expected = carry.outcome, carry.moves, carry.replans, carry.expected
+        acted_at, failed, first, searched = carry.acted_at, carry.failed, carry.first_plan, carry.searched
+        last, heading, backoff = carry.candidates, carry.heading, carry.backoff
         vm = self.view_map
         n = self.goal.shape[0]
         running = outcome == RUNNING
