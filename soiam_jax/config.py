@@ -287,6 +287,11 @@ class Config:
         for name, kind in GROUPS.items():
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Config.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        from soiam_jax.navigators import registry  # imported here: the navigators' modules import this one
+
+        if self.nav.navigator not in registry.names():
+            raise ValueError(f"nav.navigator must be a registered navigator ({', '.join(registry.names())}), "
+                             f"got {self.nav.navigator!r}")
         if self.repeat.heading_gate > 0 and not self.docked:
             raise ValueError("repeat.heading_gate needs legs that share one frame of headings: the guide with "
                              "explore.guide_dock=True (otherwise each leg's headings start at a random heading)")

@@ -94,9 +94,8 @@ def test_a_registered_navigator_runs_through_evaluate(monkeypatch):
 def test_an_unknown_navigator_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown navigator 'teleport'; navigators: paper, repeat"):
         registry.get("teleport")
-    config = experiment.Config().replace({"nav.navigator": "teleport"})
-    with pytest.raises(ValueError, match="unknown navigator 'teleport'"):
-        experiment.check(config, experiment.load_world(config))
+    with pytest.raises(ValueError, match=r"nav.navigator must be a registered navigator \(paper, repeat\), got 'teleport'"):
+        experiment.Config().with_overrides(["nav.navigator=teleport"])
     with pytest.raises(TypeError, match="expected a NavigatorSpec"):
         registry.register("teleport", object())
 
