@@ -98,6 +98,8 @@ def test_an_unknown_navigator_is_a_clear_error():
         experiment.Config().with_overrides(["nav.navigator=teleport"])
     with pytest.raises(TypeError, match="expected a NavigatorSpec"):
         registry.register("teleport", object())
+    with pytest.raises(ValueError, match="its settings must be the config group 'teleport'"):
+        registry.register("teleport", dataclasses.replace(STRAIGHT, group="teleport", settings=dict))
 
 
 def test_the_old_names_of_the_repeat_navigators_settings_land_in_its_group():

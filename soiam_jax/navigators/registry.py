@@ -8,8 +8,8 @@
 
 `experiment.evaluate` calls only these, so a navigator is added by registering it (as
 brax, gymnax and MuJoCo Playground register environments), with its settings in a config
-group of its own (`spec.group`) or none. "paper" (Sec. 4.3.2) and "repeat" (teach and
-repeat) are registered here; the random-walk baseline is the comparison of every task,
+group of its own (`spec.group`, a field of `Config` listed in `config.GROUPS`) or none.
+"paper" (Sec. 4.3.2) and "repeat" (teach and repeat) are registered here; the random-walk baseline is the comparison of every task,
 not a navigator.
 """
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import typing
 
-from soiam_jax.config import PaperConfig, RepeatConfig
+from soiam_jax.config import GROUPS, PaperConfig, RepeatConfig
 from soiam_jax.navigators import paper_spec, repeat_spec
 
 __all__ = ["NavigatorSpec", "register", "get", "names"]
@@ -49,6 +49,9 @@ def register(name: str, spec: NavigatorSpec) -> None:
     """Make `spec` the navigator `name` (`nav.navigator=name`); registering a name again replaces it."""
     if not isinstance(spec, NavigatorSpec):
         raise TypeError(f"navigator {name!r}: expected a NavigatorSpec, got {type(spec).__name__}")
+    if spec.group is not None and GROUPS.get(spec.group) is not spec.settings:
+        raise ValueError(f"navigator {name!r}: its settings must be the config group {spec.group!r} "
+                         f"(config.GROUPS: {', '.join(GROUPS)})")
     _SPECS[name] = spec
 
 
