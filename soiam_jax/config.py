@@ -195,10 +195,11 @@ class RepeatConfig:
     confirm_start: bool = False  # a robot that believes it starts at its goal backs off one recorded move and returns
     arrive_tracked: bool = False  # declare arrival only at a goal view reached as the plan expected, not by re-localizing onto it
     track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
+    goal_sweep: int = 0  # turns about the spot looking for a goal view the last move should have shown (0: none)
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept"),
-                          non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio"))
+                          non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

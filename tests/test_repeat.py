@@ -307,3 +307,48 @@ def test_a_start_believed_at_the_goal_backs_off_before_it_can_arrive():
         carry, decision = nav.decide(nav.init(jax.random.key(0)), jnp.asarray(strips[6]))
         assert int(carry.outcome) == outcome
         np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)
+
+
+def test_arrive_tracked_accepts_another_goal_view_after_a_move_the_plan_expected_in_the_goal():
+    """Goal views 5 and 6. The robot's move was expected to show view 5 and it sees view 6:
+    it arrives (the plan led into the goal). Expecting view 3 instead, the same image is a
+    jump onto the goal: it looks around (a search turn), not arrives."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(8).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[5].set(True).at[6].set(True)
+    nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, arrive_tracked=True, min_correction=float("inf"))
+    start = nav.init(jax.random.key(0))
+    for expected, outcome in ((5, repeat.REACHED), (3, repeat.RUNNING)):
+        carry = dataclasses.replace(start, expected=jnp.int32(expected), acted_at=jnp.int32(expected - 1),
+                                    moves=jnp.int32(1))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[6]))
+        assert int(carry.outcome) == outcome, expected
+    np.testing.assert_allclose(np.asarray(decision.action), np.asarray(repeat.turn_action(jnp.float32(nav.search_turn))),
+                               atol=1e-6)
+
+
+def test_goal_sweep_turns_about_the_spot_until_it_sees_the_goal_view():
+    """The move was expected to show the goal view 6 and the image is view 2's. With
+    `goal_sweep` the robot turns to +a, then -a of where it stood (turns +a, -2a), still
+    expecting view 6, and arrives when it sees it; without, it re-localizes at view 2 and
+    replays view 2's recorded move."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(9).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    a = repeat.SWEEP_RAD
+    plain = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, min_correction=float("inf"))
+    start = dataclasses.replace(plain.init(jax.random.key(0)), expected=jnp.int32(6), acted_at=jnp.int32(5),
+                                moves=jnp.int32(1))
+    _, decision = plain.decide(start, jnp.asarray(strips[2]))
+    np.testing.assert_allclose(np.asarray(decision.action), actions[2], atol=1e-6)
+    nav = dataclasses.replace(plain, goal_sweep=4)
+    carry = start
+    for k, turn in ((1, a), (2, -2 * a)):
+        carry, decision = nav.decide(carry, jnp.asarray(strips[2]))
+        np.testing.assert_allclose(np.asarray(decision.action), np.asarray(repeat.turn_action(jnp.float32(turn))),
+                                   atol=1e-6)
+        assert (int(carry.swept), int(carry.expected), int(carry.outcome)) == (k, 6, repeat.RUNNING)
+    carry, _ = nav.decide(carry, jnp.asarray(strips[6]))
+    assert int(carry.outcome) == repeat.REACHED

@@ -23,8 +23,12 @@ Built from known pieces (docs/findings.md measures each):
   from the last tracked view and the turns made since; `confirm_start` makes a robot that
   believes it starts at its goal back off two recorded moves first, and end LOST when the
   view there matches nothing (its start was a look-alike); `arrive_tracked` declares
-  arrival only at a goal view the robot reached as its plan expected: a belief that jumps
-  onto a goal view (re-localizing on a look-alike) makes it look around instead.
+  arrival only at a goal view the robot reached as its plan expected (or after a move the
+  plan expected to end in the goal): a belief that jumps onto a goal view from elsewhere
+  (re-localizing on a look-alike) makes it look around instead; `goal_sweep` turns the
+  robot about where it stands, up to that many turns, when the move that should have
+  shown a goal view did not (close to a place a few centimetres of slip leave it facing
+  too far off for the shift matching), before it re-localizes.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -53,6 +57,7 @@ Array = jax.Array
 RAD_PER_PX = views.RAD_PER_PX
 TURN_RAD_PER_UNIT = viewmap.TURN_RAD_PER_UNIT
 CONFIRM_MOVES = 2  # a start believed at the goal is confirmed this many recorded moves back (12 cm)
+SWEEP_RAD = 0.2  # rad: the goal sweep's step, a little over the heading the shift matching absorbs (8 px)
 CONFIRM_RATIO = 1.4  # ... where its view must lie within this × the map's scale of some view (docs/findings.md)
 
 
@@ -78,10 +83,11 @@ class RepeatCarry:
     candidates: Array  # [N] bool the views the robot last believed it might be at
     heading: Array  # float32 heading in the views' frame (NaN: not yet known)
     backoff: Array  # int32 recorded moves still to back off before the start is confirmed (-1: not started)
+    swept: Array  # int32 turns of the goal sweep made (0: none; goal_sweep + 1: spent until the route is found again)
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
-                          "heading_gate", "confirm_start", "arrive_tracked", "track_absolute"))
+                          "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -105,6 +111,7 @@ class RepeatNavigator:
     confirm_start: bool = False  # believed at the goal before moving: back off `CONFIRM_MOVES` first
     arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
     track_absolute: bool = False  # keep to the expected view only within `track_ratio` × the map's scale
+    goal_sweep: int = 0  # turns (±SWEEP_RAD, ±2·SWEEP_RAD, ...) looking for a goal view the last move should have shown
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -114,7 +121,7 @@ class RepeatNavigator:
                            expected=jnp.int32(-1), acted_at=jnp.int32(-1),
                            failed=jnp.full((FAILED_EDGES, 2), n, jnp.int32), first_plan=empty_plan(n, 2),
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
-                           backoff=jnp.int32(-1))
+                           backoff=jnp.int32(-1), swept=jnp.int32(0))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -183,7 +190,9 @@ class RepeatNavigator:
             off_map = running & (backoff == 0) & (best > CONFIRM_RATIO * vm.scale)
             backoff = jnp.where(backoff == 0, -2, backoff)  # confirmed (or not) once
         if self.arrive_tracked:  # a belief that jumped onto the goal may be a look-alike: look around, not arrive
-            jumped = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & ~tracking & (moves > 0)
+            # A move the plan expected to end in the goal may end at another goal view: no jump.
+            expected_goal = (expected >= 0) & self.goal[jnp.maximum(expected, 0)]
+            jumped = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & ~tracking & ~expected_goal & (moves > 0)
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
@@ -196,16 +205,29 @@ class RepeatNavigator:
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
+        sweeping, swept = jnp.bool_(False), carry.swept
+        if self.goal_sweep > 0:  # the move expected to show a goal view did not: turn about, looking for it
+            sought = (expected >= 0) & self.goal[jnp.maximum(expected, 0)]
+            begin = lost_track & sought & (swept == 0)
+            more = running & (swept > 0) & (swept < self.goal_sweep) & ~tracking & (expected >= 0)
+            k = jnp.where(begin, 1, swept + 1)
+            sweeping = (begin | more) & ~at_goal
+            turn = jnp.where(k % 2 == 1, 1.0, -1.0) * k * SWEEP_RAD  # to +a, -a, +2a, -2a, ... of where it began
+            action = jnp.where(sweeping, turn_action(turn), action)
+            swept = jnp.where(sweeping, k, jnp.where(tracking, 0, jnp.where(swept > 0, self.goal_sweep + 1, swept)))
         outcome = jnp.where(running & off_map, LOST, outcome)
         outcome = jnp.where(running & at_goal & ~off_map, REACHED, outcome)
-        searched = jnp.where(plan.reachable, 0, searched + 1)
+        searched = jnp.where(plan.reachable | sweeping, 0, searched + 1)
         hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
         outcome = jnp.where((outcome == RUNNING) & hopeless, jnp.where(known, NO_PATH, LOST), outcome)
         go = (outcome == RUNNING) & (moves < self.max_moves)
         outcome = jnp.where((outcome == RUNNING) & ~go, OUT_OF_MOVES, outcome)
         action = jnp.where(go, action, 0.0)
+        sought_view = expected
         expected = jnp.where(go & plan.reachable, jnp.where(correct, here, nxt), -1)
         acted_at = jnp.where(go, here, acted_at)
+        expected = jnp.where(go & sweeping, sought_view, expected)  # still looking for it (a turn: no move failed)
+        acted_at = jnp.where(go & sweeping, sought_view, acted_at)
         step = go.astype(jnp.int32)
         last = jnp.where(go, candidates, last)
         if self.heading_gate > 0:  # the heading the view seen gives, then the turn of the move made
@@ -215,7 +237,7 @@ class RepeatNavigator:
         backoff = jnp.where(go & (backoff > 0) & ~correct, jnp.where(backing, backoff - 1, 0), backoff)
         carry = dataclasses.replace(carry, outcome=outcome, moves=moves + step, replans=replans, expected=expected,
                                     acted_at=acted_at, failed=failed, first_plan=first, searched=searched,
-                                    candidates=last, heading=heading, backoff=backoff)
+                                    candidates=last, heading=heading, backoff=backoff, swept=swept)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:
