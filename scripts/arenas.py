@@ -36,6 +36,7 @@ def parse(argv):
     p.add_argument("--noise-free", action="store_true", help="world.action_noise=0 and eval.spawn_jitter=0")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field, as for sweep.py")
     p.add_argument("--chunk", type=int, default=16, help="(arena, seed) pairs per call (default 16)")
+    p.add_argument("--gallery", type=int, default=12, help="draw up to this many false arrivals (default 12; 0: none)")
     p.add_argument("--out", default=None, help="output directory (default runs/arenas-<timestamp>)")
     return p.parse_args(argv)
 
@@ -50,8 +51,8 @@ def main(argv=None) -> int:
     programs.enable_cache()
     split_name = args.split or splits.REPORTING_DEFAULT
     try:
-        if args.arenas < 1 or args.seeds < 1 or args.chunk < 1:
-            raise ValueError("--arenas, --seeds and --chunk must be at least 1")
+        if args.arenas < 1 or args.seeds < 1 or args.chunk < 1 or args.gallery < 0:
+            raise ValueError("--arenas, --seeds and --chunk must be at least 1, --gallery at least 0")
         split = splits.get(split_name)
         split.arena_key(args.first + args.arenas - 1)
         protocol = protocols.get(args.protocol)
@@ -64,7 +65,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=False)
     print(f"arenas: {args.arenas} {split_name} arenas x {args.seeds} seeds, protocol {protocol.name}, buckets "
           + ", ".join(f"{p} places: {len(ix)}" for p, ix in groups.items()) + f" -> {out}", flush=True)
-    arenas, timing = [], []
+    arenas, timing, wrongs = [], [], []
     for places, indices in groups.items():
         scenes = [family.scene(split_name, i) for i in indices]
         config = family.config(protocol, scenes, overrides=overrides)
@@ -95,6 +96,9 @@ def main(argv=None) -> int:
                        "run_s": round(run_s, 1), "leg_moves": config.explore.guide_leg_moves,
                        "nav_moves": config.nav.moves})
         words = worlds[0].words
+        wrong = np.argwhere(merged["false_arrival"])[:max(0, args.gallery - sum(len(w[-1]) for w in wrongs))]
+        if len(wrong):  # drawn once the results are written
+            wrongs.append((config, worlds, slots, seed_ix, keys, indices, explore, wrong))
         for a, index in enumerate(indices):
             rows = slots == a
             arenas.append({"index": index, "key": split.arena_key(index), "places": list(words),
@@ -108,7 +112,9 @@ def main(argv=None) -> int:
     (out / "results.json").write_text(json.dumps(results, indent=1))
     print(format_summary(summary))
     picture = grid(out / "grid.png", arenas, split_name)
-    print(f"results: {out / 'results.json'}" + (f"; picture: {picture}" if picture else ""))
+    shown = gallery(out / "gallery.png", false_arrivals(wrongs, args.chunk), split_name) if wrongs else None
+    print(f"results: {out / 'results.json'}" + (f"; picture: {picture}" if picture else "")
+          + (f"; false arrivals: {shown}" if shown else ""))
     return 0
 
 
@@ -170,6 +176,52 @@ def grid(path: pathlib.Path, arenas: list[dict], split: str) -> str | None:
     ax.set_ylabel(f"{split} arena")
     ax.set_title("success per place over the seeds (✗: false arrivals)", fontsize=8)
     fig.colorbar(image, ax=ax, fraction=0.05)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return str(path)
+
+
+def false_arrivals(wrongs, chunk: int) -> list[dict]:
+    """The gallery's runs once more (`family.final_views`), keeping each one's last image,
+    the image at its goal's site and how far off it stopped."""
+    import jax
+    import numpy as np
+
+    from soiam_jax import family
+
+    failures = []
+    for config, worlds, slots, seed_ix, keys, indices, explore, wrong in wrongs:
+        final = family.final_views(config)
+        chosen = np.concatenate([wrong[:, 0], np.full(-len(wrong) % chunk, wrong[-1, 0])])
+        for start in range(0, len(wrong), chunk):
+            ix = chosen[start:start + chunk]
+            batch = family.stack([worlds[slots[i]] for i in ix])
+            last, goal, pose = jax.device_get(final(batch, keys[ix], *explore(batch, keys[ix])))
+            for j, (i, task) in enumerate(wrong[start:start + chunk]):
+                site = np.asarray(worlds[slots[i]].sites[task])
+                failures.append({"arena": indices[slots[i]], "seed": int(seed_ix[i]), "place": worlds[0].words[task],
+                                 "off_m": float(np.linalg.norm(pose[j, task, :2] - site[:2])),
+                                 "last": last[j, task], "goal": goal[j, task]})
+    return failures
+
+
+def gallery(path: pathlib.Path, failures: list[dict], split: str) -> str | None:
+    """False arrivals, one row each: the image at the goal's site and the robot's last image
+    where it declared arrival, with its arena, seed and how far off it stopped; None
+    without matplotlib."""
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:
+        return None
+    fig = Figure(figsize=(4.2, 1.2 + 1.1 * len(failures)))
+    axes = fig.subplots(len(failures), 2, squeeze=False)
+    for row, f in zip(axes, failures):
+        for ax, image, title in ((row[0], f["goal"], "goal (at its site)"), (row[1], f["last"], "declared arrival")):
+            ax.imshow(image, cmap="gray", vmin=0, vmax=1)
+            ax.set_xticks([]), ax.set_yticks([])
+            ax.set_title(title, fontsize=6)
+        row[0].set_ylabel(f"{split} arena {f['arena']}\nseed {f['seed']}, {f['place']}\n{f['off_m']:.2f} m off", fontsize=6)
+    fig.suptitle("false arrivals: the goal against the robot's last view", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return str(path)

@@ -345,7 +345,8 @@ def baseline_for(world: env.World, config: Config, target: Array) -> navigators.
 def evaluate(world: env.World, config: Config, key: Array, state: learner.LearnerState, trace: Trace) -> dict:
     """Build the map, navigate every task in closed loop, and score it all from ground truth
     (`soiam_jax.metrics`). `world` is the arena navigated, seen through `navigation_world`;
-    features go through the trace's input layer (`trace.encoder`)."""
+    features go through the trace's input layer (`trace.encoder`). Returns the map, the
+    episodes, the metrics and each task's goal mask as the navigator was given it."""
     world = navigation_world(world, config)
     params = learner_params(config)
     unit, sigma, radius = config.memory.place_unit, config.nav.sigma, config.eval.success_radius
@@ -417,7 +418,7 @@ def evaluate(world: env.World, config: Config, key: Array, state: learner.Learne
         map_precision=precision, map_recall=recall,
         place_of_goal=clusters_of_place,
     )
-    return dict(map=the_map, episodes=episodes, metrics=scores)
+    return dict(map=the_map, episodes=episodes, metrics=scores, goals=goal_masks)
 
 
 def run(world: env.World, config: Config, key: Array, state: learner.LearnerState | None = None) -> dict:

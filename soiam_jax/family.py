@@ -21,7 +21,7 @@ from soiam_jax import experiment, splits
 from soiam_jax.config import Config
 from soiam_jax.world import env, procedural
 
-__all__ = ["scene", "buckets", "config", "stack", "stages"]
+__all__ = ["scene", "buckets", "config", "stack", "stages", "final_views"]
 
 
 def scene(split: str, index: int) -> str:
@@ -79,6 +79,25 @@ def stages(config: Config):
         return jax.vmap(one)(worlds, keys, state, trace)
 
     return jax.jit(explore_batch), jax.jit(evaluate_batch)
+
+
+def final_views(config: Config):
+    """`final(worlds, keys, state, trace) -> (last [B, T, H, W], goal [B, T, H, W], pose [B, T, 3])`:
+    every task's last camera image and the image at its goal place's site (as `stages`'
+    evaluation navigates them), and where the robot ended: the failure gallery's pictures."""
+    def final_batch(worlds, keys, state, trace):
+        def one(w, k, st, tr):
+            k = jax.random.split(jax.random.wrap_key_data(k))[1]
+            episodes = experiment.evaluate(w, config, k, st, tr)["episodes"]
+            take = jax.vmap(lambda a, m: a[m])
+            goal_index = jnp.asarray([g[1] for _, g in config.tasks_for(w)], jnp.int32)
+            sites = w.sites[jnp.minimum(goal_index, len(w.words) - 1)]
+            seen = experiment.navigation_world(w, config)
+            goal = jax.vmap(lambda pose: env.observe(seen, env.reset_at(seen, k, pose), k))(sites)
+            return take(episodes.images, episodes.moves), goal, take(episodes.poses, episodes.moves)
+        return jax.vmap(one)(worlds, keys, state, trace)
+
+    return jax.jit(final_batch)
 
 
 def pairs(arenas: int, seeds: int) -> tuple[np.ndarray, np.ndarray]:

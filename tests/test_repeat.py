@@ -352,3 +352,15 @@ def test_goal_sweep_turns_about_the_spot_until_it_sees_the_goal_view():
         assert (int(carry.swept), int(carry.expected), int(carry.outcome)) == (k, 6, repeat.RUNNING)
     carry, _ = nav.decide(carry, jnp.asarray(strips[6]))
     assert int(carry.outcome) == repeat.REACHED
+
+
+def test_goal_spot_is_the_views_that_recorded_turns_on_the_spot_lead_to_the_goal_from():
+    """On the hand-built exploration (turns 0-1-2-3, drive, turn 4-5, drive, leg 2 turns
+    7-8): a goal's spot holds the views its recorded turns on the spot lead from, not
+    those a drive leads from."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(10).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    for goal, want in ((3, {0, 1, 2, 3}), (5, {4, 5}), (6, {6}), (8, {7, 8})):
+        spot = repeat.goal_spot(vm, jnp.arange(9) == goal)
+        assert set(np.flatnonzero(np.asarray(spot))) == want, goal

@@ -25,10 +25,12 @@ Built from known pieces (docs/findings.md measures each):
   view there matches nothing (its start was a look-alike); `arrive_tracked` declares
   arrival only at a goal view the robot reached as its plan expected (or after a move the
   plan expected to end in the goal): a belief that jumps onto a goal view from elsewhere
-  (re-localizing on a look-alike) makes it look around instead; `goal_sweep` turns the
+  (re-localizing on a look-alike) makes it look around instead; `goal_sweep` keeps to the
+  recorded turns on the goal's spot even where their views are not seen, and turns the
   robot about where it stands, up to that many turns, when the move that should have
-  shown a goal view did not (close to a place a few centimetres of slip leave it facing
-  too far off for the shift matching), before it re-localizes.
+  shown a goal view did not (close to a place a few centimetres of slip change its
+  close-up views and leave it facing too far off for the shift matching), before it
+  re-localizes.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -142,6 +144,10 @@ class RepeatNavigator:
         relative = jnp.bool_(False) if self.track_absolute else d_expected <= self.candidate_ratio * best
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
+        blind = jnp.bool_(False)
+        if self.goal_sweep > 0:  # at the goal's spot the recorded turns to the goal view are kept to, seen or not
+            blind = lost_track & (goal_spot(vm, self.goal) & ~self.goal)[jnp.maximum(expected, 0)]
+            tracking, lost_track = tracking | blind, lost_track & ~blind
         came_from = jnp.where(acted_at == expected, -1, acted_at)  # the view the failed move left (none: a turn)
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
         failed = failed.at[slot].set(jnp.stack([jnp.maximum(came_from, 0), expected]), mode="drop")
@@ -202,7 +208,7 @@ class RepeatNavigator:
         offset = views.heading_offset(smin[here])
         if self.link_heading:  # the heading against the view seen, less the turns the links passed stand for
             offset = jnp.where(plan.reachable, link_offset(vm, plan, first_move, smin), offset)
-        correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here)  # one correction per view
+        correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here) & ~blind  # one correction per view
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
         sweeping, swept = jnp.bool_(False), carry.swept
@@ -252,6 +258,18 @@ def goal_zone(view_map: ViewMap, goal: Array, hops: int = 4) -> Array:
     for _ in range(hops):
         zone = zone | jnp.any(free & zone[None, :], axis=1)
     return zone
+
+
+def goal_spot(view_map: ViewMap, goal: Array, hops: int = 8) -> Array:
+    """[N] bool: the goal views and the views from which recorded turns on the spot (and
+    links that cost no move) lead to one, up to `hops` of them: where the robot stands at
+    the goal's place, turned another way."""
+    m = view_map.the_map
+    turn = ((m.support > 0) & (jnp.abs(m.action[..., 0] + m.action[..., 1]) < 1e-3)) | (m.cost < 0.01)
+    spot = goal
+    for _ in range(hops):
+        spot = spot | jnp.any(turn & spot[None, :], axis=1)
+    return spot
 
 
 def first_move_of(view_map: ViewMap, plan) -> Array:
