@@ -104,18 +104,32 @@ def main(argv=None) -> int:
             arenas.append({"index": index, "key": split.arena_key(index), "places": list(words),
                            **{k: merged[k][rows].astype(float if k == "spl" else int).tolist()
                               for k in ("success", "false_arrival", "stopped_near", "spl", "outcome")}})
-    summary = summarize(arenas)
-    arenas.sort(key=lambda r: r["index"])
-    results = {"split": split_name, "protocol": protocol.name, "seeds": args.seeds, "first": args.first,
-               "overrides": overrides, "summary": summary, "timing": timing, "arenas": arenas,
-               "device": sweep.device_info(), "versions": sweep.versions()}
-    (out / "results.json").write_text(json.dumps(results, indent=1))
+        done = [r for r in arenas if r["index"] in indices]
+        rate = np.mean([np.mean(r["success"]) for r in done])
+        print(f"  {places} places: {len(done)} arenas, success {rate:.1%}", flush=True)
+        write(out, split_name, protocol.name, args, overrides, arenas, timing, complete=False)  # kept if stopped
+    summary = write(out, split_name, protocol.name, args, overrides, arenas, timing, complete=True)
     print(format_summary(summary))
+    arenas.sort(key=lambda r: r["index"])
     picture = grid(out / "grid.png", arenas, split_name)
     shown = gallery(out / "gallery.png", false_arrivals(wrongs, args.chunk), split_name) if wrongs else None
     print(f"results: {out / 'results.json'}" + (f"; picture: {picture}" if picture else "")
           + (f"; false arrivals: {shown}" if shown else ""))
     return 0
+
+
+def write(out: pathlib.Path, split: str, protocol: str, args, overrides, arenas: list[dict], timing: list[dict],
+          complete: bool) -> dict:
+    """results.json of the arenas run so far (`complete` False until every bucket ran); the summary."""
+    from soiam_jax import sweep
+
+    summary = summarize(arenas)
+    results = {"split": split, "protocol": protocol, "seeds": args.seeds, "first": args.first, "complete": complete,
+               "overrides": overrides, "summary": summary, "timing": timing,
+               "arenas": sorted(arenas, key=lambda r: r["index"]),
+               "device": sweep.device_info(), "versions": sweep.versions()}
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    return summary
 
 
 def summarize(arenas: list[dict]) -> dict:
