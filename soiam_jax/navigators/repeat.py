@@ -253,11 +253,7 @@ class RepeatNavigator:
 def goal_zone(view_map: ViewMap, goal: Array, hops: int = 4) -> Array:
     """[N] bool: the goal views and the views joined to them by links that cost no move
     (standing still, the same view of a spot), up to `hops` links away."""
-    free = view_map.the_map.cost < 0.01
-    zone = goal
-    for _ in range(hops):
-        zone = zone | jnp.any(free & zone[None, :], axis=1)
-    return zone
+    return _leading_to(view_map.the_map.cost < 0.01, goal, hops)
 
 
 def goal_spot(view_map: ViewMap, goal: Array, hops: int = 8) -> Array:
@@ -265,11 +261,16 @@ def goal_spot(view_map: ViewMap, goal: Array, hops: int = 8) -> Array:
     links that cost no move) lead to one, up to `hops` of them: where the robot stands at
     the goal's place, turned another way."""
     m = view_map.the_map
-    turn = ((m.support > 0) & (jnp.abs(m.action[..., 0] + m.action[..., 1]) < 1e-3)) | (m.cost < 0.01)
-    spot = goal
+    turn = (m.support > 0) & (jnp.abs(m.action[..., 0] + m.action[..., 1]) < 1e-3)
+    return _leading_to(turn | (m.cost < 0.01), goal, hops)
+
+
+def _leading_to(edge: Array, goal: Array, hops: int) -> Array:
+    """[N] bool: `goal` and the views with a path of at most `hops` `edge`s [i, j] into it."""
+    reached = goal
     for _ in range(hops):
-        spot = spot | jnp.any(turn & spot[None, :], axis=1)
-    return spot
+        reached = reached | jnp.any(edge & reached[None, :], axis=1)
+    return reached
 
 
 def first_move_of(view_map: ViewMap, plan) -> Array:
