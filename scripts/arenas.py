@@ -3,13 +3,16 @@
     python scripts/arenas.py --arenas 64 --seeds 4          # the test split (the default)
     python scripts/arenas.py --split train --arenas 16      # tuning: the train split
     python scripts/arenas.py --noise-free                   # no wheel slip, tasks from the spawn itself
+    python scripts/arenas.py --resume runs/arenas-X         # run the buckets a stopped run did not finish
 
 Every arena of the split from `--first` on is explored and navigated with `--seeds` seeds
 (seed i of the split, folded with the arena's key), arenas bucketed by their number of
 places, each bucket one compiled program over (arena, seed) pairs (`soiam_jax.family`).
 Success is a declared arrival within the radius (`soiam_jax.metrics`). Writes
 results.json (every arena's outcomes per place and seed, the summary, the timing) and
-grid.png (arenas × places, coloured by success) to `--out`.
+grid.png (arenas × places, coloured by success) to `--out`. results.json is rewritten after
+every bucket, so `--resume` of a stopped run keeps its finished buckets and runs the rest
+(with the stopped run's own arguments).
 """
 
 from __future__ import annotations
@@ -38,7 +41,37 @@ def parse(argv):
     p.add_argument("--chunk", type=int, default=16, help="(arena, seed) pairs per call (default 16)")
     p.add_argument("--gallery", type=int, default=12, help="draw up to this many false arrivals (default 12; 0: none)")
     p.add_argument("--out", default=None, help="output directory (default runs/arenas-<timestamp>)")
+    p.add_argument("--resume", default=None, metavar="DIR", help="finish the stopped run in DIR (its own arguments)")
     return p.parse_args(argv)
+
+
+DEFAULTS = vars(parse([]))
+RUN_ARGS = ("split", "arenas", "first", "seeds", "protocol", "noise_free", "set", "chunk", "gallery")
+
+
+def resumed(args):
+    """(args, arenas, timing) of the stopped run in `args.resume`: its arguments (a run goes
+    on as it began) and the buckets it finished. ValueError when there is nothing to go on
+    from, or when it was already complete."""
+    out = pathlib.Path(args.resume)
+    path = out / "results.json"
+    if not path.is_file():
+        raise ValueError(f"--resume: {path} does not exist (nothing to resume)")
+    try:
+        saved = json.loads(path.read_text())
+        run_args, arenas, timing = saved["args"], saved["arenas"], saved["timing"]
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        raise ValueError(f"--resume: {path} is damaged or not an arenas run ({error})") from None
+    if saved.get("complete"):
+        raise ValueError(f"--resume: the run in {out} is complete")
+    finished = {t["places"] for t in timing}
+    if any(len(a["places"]) not in finished for a in arenas):
+        raise ValueError(f"--resume: {path} holds arenas of an unfinished bucket")
+    given = {k: getattr(args, k) for k in RUN_ARGS if getattr(args, k) != DEFAULTS[k] and getattr(args, k) != run_args[k]}
+    if given:
+        raise ValueError(f"--resume goes on with the stopped run's own arguments; drop {', '.join(sorted(given))}")
+    merged = argparse.Namespace(**{**vars(args), **{k: run_args[k] for k in RUN_ARGS}, "out": str(out)})
+    return merged, arenas, timing
 
 
 def main(argv=None) -> int:
@@ -49,8 +82,11 @@ def main(argv=None) -> int:
     from soiam_jax import experiment, family, programs, protocols, splits, sweep
 
     programs.enable_cache()
-    split_name = args.split or splits.REPORTING_DEFAULT
+    arenas, timing = [], []
     try:
+        if args.resume:
+            args, arenas, timing = resumed(args)
+        split_name = args.split or splits.REPORTING_DEFAULT
         if args.arenas < 1 or args.seeds < 1 or args.chunk < 1 or args.gallery < 0:
             raise ValueError("--arenas, --seeds and --chunk must be at least 1, --gallery at least 0")
         split = splits.get(split_name)
@@ -62,11 +98,15 @@ def main(argv=None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     out = pathlib.Path(args.out or ROOT / "runs" / datetime.datetime.now().strftime("arenas-%Y%m%d-%H%M%S"))
-    out.mkdir(parents=True, exist_ok=False)
+    out.mkdir(parents=True, exist_ok=bool(args.resume))
+    done_buckets = {t["places"] for t in timing}
     print(f"arenas: {args.arenas} {split_name} arenas x {args.seeds} seeds, protocol {protocol.name}, buckets "
-          + ", ".join(f"{p} places: {len(ix)}" for p, ix in groups.items()) + f" -> {out}", flush=True)
-    arenas, timing, wrongs = [], [], []
+          + ", ".join(f"{p} places: {len(ix)}" + (" (done)" if p in done_buckets else "") for p, ix in groups.items())
+          + f" -> {out}", flush=True)
+    wrongs = []
     for places, indices in groups.items():
+        if places in done_buckets:
+            continue
         scenes = [family.scene(split_name, i) for i in indices]
         config = family.config(protocol, scenes, overrides=overrides)
         worlds = [experiment.load_world(config, s) for s in scenes]
@@ -125,10 +165,13 @@ def write(out: pathlib.Path, split: str, protocol: str, args, overrides, arenas:
 
     summary = summarize(arenas)
     results = {"split": split, "protocol": protocol, "seeds": args.seeds, "first": args.first, "complete": complete,
+               "args": {k: getattr(args, k) for k in RUN_ARGS},
                "overrides": overrides, "summary": summary, "timing": timing,
                "arenas": sorted(arenas, key=lambda r: r["index"]),
                "device": sweep.device_info(), "versions": sweep.versions()}
-    (out / "results.json").write_text(json.dumps(results, indent=1))
+    partial = out / "results.json.partial"
+    partial.write_text(json.dumps(results, indent=1))
+    partial.replace(out / "results.json")  # atomic: a run stopped while writing keeps the last whole file
     return summary
 
 
