@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="the protocol's quick settings")
     p.add_argument("--set", action="append", default=[], metavar="GROUP.FIELD=VALUE", help="override a setting")
     p.add_argument("--navigators", default=None,
-                   help="comma-separated navigators (paper, repeat) run on the same memories (default: the protocol's)")
+                   help="comma-separated registered navigators (soiam_jax.navigators.registry) run on the same "
+                        "memories (default: the protocol's)")
     p.add_argument("--out", default=None, help="write the per-phase rows as JSON here")
     argv_used = sys.argv[1:] if argv is None else argv
     args = p.parse_args(argv_used)

@@ -25,12 +25,16 @@ DEFAULT_PROTOCOL = "tour"  # soiam_jax.protocols.tour: a guided leg to every pla
 
 
 def parse(argv):
+    from soiam_jax import protocols
+    from soiam_jax.navigators import registry
+
+    single = [name for name, pr in protocols.PROTOCOLS.items() if len(pr.scenes) == 1 and not pr.navigate_in]
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (default 64; 8 with --quick)")
     p.add_argument("--protocol", default=None, help=f"a single-phase protocol of soiam_jax.protocols: "
-                   f"{DEFAULT_PROTOCOL} (the default), exp1, exp3, exp4, exp4_oracle")
-    p.add_argument("--navigator", default=None, choices=("repeat", "paper"),
-                   help="the navigator (nav.navigator): the repeat navigator or the paper's (default: the protocol's)")
+                   f"{', '.join(single)} (default {DEFAULT_PROTOCOL}; the others run with scripts/phases.py)")
+    p.add_argument("--navigator", default=None, choices=registry.names(),
+                   help="a registered navigator (nav.navigator, soiam_jax.navigators.registry; default: the protocol's)")
     p.add_argument("--scene", default=None, help="a scene name from scenes/, procedural:<split>:<index> (soiam_jax.world.procedural) or an MJCF path (default exp1_blocks)")
     p.add_argument("--explore-steps", type=int, default=None, help="exploration moves per seed")
     p.add_argument("--tasks", default=None, help="navigation tasks per seed, 'start>goal,...' (start: spawn, a place "
