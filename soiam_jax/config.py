@@ -196,6 +196,7 @@ class RepeatConfig:
     arrive_tracked: bool = False  # declare arrival only at a goal view reached as the plan expected, not by re-localizing onto it
     track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
     goal_sweep: int = 0  # turns about the spot looking for a goal view the last move should have shown (0: none)
+    arrive_entered: bool = False  # arrive only on a goal spot entered by a move the plan expected to end there, not by a jump
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept"),

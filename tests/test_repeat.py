@@ -364,3 +364,28 @@ def test_goal_spot_is_the_views_that_recorded_turns_on_the_spot_lead_to_the_goal
     for goal, want in ((3, {0, 1, 2, 3}), (5, {4, 5}), (6, {6}), (8, {7, 8})):
         spot = repeat.goal_spot(vm, jnp.arange(9) == goal)
         assert set(np.flatnonzero(np.asarray(spot))) == want, goal
+
+
+def test_arrive_entered_arrives_only_on_a_goal_spot_entered_by_an_expected_move():
+    """Goal view 5, its spot {4, 5} (a turn on the spot). Driving from view 3 as planned into
+    view 4, then turning to view 5: arrival. Jumping into the spot instead (expecting view 2,
+    seeing view 4), then turning to view 5 as planned: a look-alike spot may look like this,
+    so with `arrive_entered` the robot looks around (a search turn) instead of arriving;
+    without it, it arrives."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(11).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[5].set(True)
+    for entered_rule, (acted_at, expected), outcome in ((True, (3, 4), repeat.REACHED), (True, (1, 2), repeat.RUNNING),
+                                                        (False, (1, 2), repeat.REACHED)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, arrive_entered=entered_rule,
+                                     min_correction=float("inf"))
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), expected=jnp.int32(expected),
+                                    acted_at=jnp.int32(acted_at), moves=jnp.int32(3))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[4]))  # on the spot: turn to view 5
+        np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)
+        assert (int(carry.expected), bool(carry.entered)) == (5, entered_rule and acted_at == 3)
+        carry, decision = nav.decide(carry, jnp.asarray(strips[5]))
+        assert int(carry.outcome) == outcome, (entered_rule, acted_at)
+        search = repeat.turn_action(jnp.float32(nav.search_turn)) if outcome == repeat.RUNNING else jnp.zeros(2)
+        np.testing.assert_allclose(np.asarray(decision.action), np.asarray(search), atol=1e-6)

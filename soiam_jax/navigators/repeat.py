@@ -25,7 +25,10 @@ Built from known pieces (docs/findings.md measures each):
   view there matches nothing (its start was a look-alike); `arrive_tracked` declares
   arrival only at a goal view the robot reached as its plan expected (or after a move the
   plan expected to end in the goal): a belief that jumps onto a goal view from elsewhere
-  (re-localizing on a look-alike) makes it look around instead; `goal_sweep` keeps to the
+  (re-localizing on a look-alike) makes it look around instead; `arrive_entered` declares
+  arrival only while the belief is on the goal's spot (`goal_spot`) since a move from
+  outside it that the plan expected to end there: a look-alike spot reached by a jump and
+  turned about on is no arrival; `goal_sweep` keeps to the
   recorded turns on the goal's spot even where their views are not seen, and turns the
   robot about where it stands, up to that many turns, when the move that should have
   shown a goal view did not (close to a place a few centimetres of slip change its
@@ -86,10 +89,12 @@ class RepeatCarry:
     heading: Array  # float32 heading in the views' frame (NaN: not yet known)
     backoff: Array  # int32 recorded moves still to back off before the start is confirmed (-1: not started)
     swept: Array  # int32 turns of the goal sweep made (0: none; goal_sweep + 1: spent until the route is found again)
+    entered: Array  # bool the belief is on the goal's spot, reached by a move the plan expected to end there
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
-                          "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep"))
+                          "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
+                          "arrive_entered"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -114,6 +119,7 @@ class RepeatNavigator:
     arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
     track_absolute: bool = False  # keep to the expected view only within `track_ratio` × the map's scale
     goal_sweep: int = 0  # turns (±SWEEP_RAD, ±2·SWEEP_RAD, ...) looking for a goal view the last move should have shown
+    arrive_entered: bool = False  # arrive only on a goal spot the belief entered by an expected move, not by a jump
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -123,7 +129,7 @@ class RepeatNavigator:
                            expected=jnp.int32(-1), acted_at=jnp.int32(-1),
                            failed=jnp.full((FAILED_EDGES, 2), n, jnp.int32), first_plan=empty_plan(n, 2),
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
-                           backoff=jnp.int32(-1), swept=jnp.int32(0))
+                           backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -195,10 +201,18 @@ class RepeatNavigator:
             # Backed off: a start that was a look-alike of the goal now matches no view well.
             off_map = running & (backoff == 0) & (best > CONFIRM_RATIO * vm.scale)
             backoff = jnp.where(backoff == 0, -2, backoff)  # confirmed (or not) once
+        believed_goal = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & (moves > 0)
+        entered = carry.entered
+        if self.arrive_entered:  # on the goal's spot only by a move from outside it that the plan expected to end there
+            spot = goal_spot(vm, self.goal)
+            on_spot = spot[plan.nodes[first_move_of(vm, plan)]] & plan.reachable
+            came_in = (expected >= 0) & spot[jnp.maximum(expected, 0)] & (acted_at >= 0) & ~spot[jnp.maximum(acted_at, 0)]
+            entered = on_spot & ((moves == 0) | carry.entered | came_in)
+            plan = dataclasses.replace(plan, reachable=plan.reachable & ~(believed_goal & ~entered))
         if self.arrive_tracked:  # a belief that jumped onto the goal may be a look-alike: look around, not arrive
             # A move the plan expected to end in the goal may end at another goal view: no jump.
             expected_goal = (expected >= 0) & self.goal[jnp.maximum(expected, 0)]
-            jumped = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & ~tracking & ~expected_goal & (moves > 0)
+            jumped = believed_goal & ~tracking & ~expected_goal
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
@@ -243,7 +257,8 @@ class RepeatNavigator:
         backoff = jnp.where(go & (backoff > 0) & ~correct, jnp.where(backing, backoff - 1, 0), backoff)
         carry = dataclasses.replace(carry, outcome=outcome, moves=moves + step, replans=replans, expected=expected,
                                     acted_at=acted_at, failed=failed, first_plan=first, searched=searched,
-                                    candidates=last, heading=heading, backoff=backoff, swept=swept)
+                                    candidates=last, heading=heading, backoff=backoff, swept=swept,
+                                    entered=jnp.where(go, entered, carry.entered))
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:

@@ -64,5 +64,5 @@ def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator
                            distinctive=r.distinctive, sure_arrival=r.sure_arrival,
                            sequence=r.sequence, heading_gate=r.heading_gate,
                            confirm_start=r.confirm_start, arrive_tracked=r.arrive_tracked,
-                           track_absolute=r.track_absolute, goal_sweep=r.goal_sweep,
+                           track_absolute=r.track_absolute, goal_sweep=r.goal_sweep, arrive_entered=r.arrive_entered,
                            min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"))
