@@ -137,8 +137,8 @@ class NavConfig:
     `repeat`; `soiam_jax.navigators.registry`)."""
 
     navigator: str = "paper"  # a registered navigator (`navigators.registry`): the paper's rule, or "repeat" (teach and repeat)
-    moves: int = 20  # the move budget of one task
-    moves_fit: bool = False  # at least `moves`, a quarter more than the guide's legs where they are longer (`routes.budgets`)
+    moves: int = 20  # the most moves one task may take
+    moves_fit: bool = False  # a task takes a quarter more than the longest leg the robot recorded, at most `moves` (`navigators.base.task_budget`); the protocol raises `moves` to a quarter more than a whole leg
     sigma: float = 3.0  # σ_r as a multiple of the nearest node's threshold T
     goal_by: GoalBy = "image"  # goals given as the image seen at the place, or as its word
     word_binding: WordBinding = "views"  # words bound to views shown with them, or ("visit") where the guide named the place

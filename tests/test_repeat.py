@@ -389,3 +389,27 @@ def test_arrive_entered_arrives_only_on_a_goal_spot_entered_by_an_expected_move(
         assert int(carry.outcome) == outcome, (entered_rule, acted_at)
         search = repeat.turn_action(jnp.float32(nav.search_turn)) if outcome == repeat.RUNNING else jnp.zeros(2)
         np.testing.assert_allclose(np.asarray(decision.action), np.asarray(search), atol=1e-6)
+
+
+def test_recorded_leg_moves_and_the_task_budget_against_a_numpy_reference():
+    """Legs of 5 moves whose guide stood still after its place: the longest leg's record ends
+    at its last move that drove or turned. A task's budget is a quarter more than that leg
+    with a tenth and 2 to spare, at most the scan's moves; without `moves_fit`, the scan's."""
+    from soiam_jax.navigators import base
+
+    rng = np.random.default_rng(12)
+    legs, moves = 3, 5
+    last_moving = np.array([2, 5, 4])  # moves each leg made before the guide stopped it
+    actions = rng.uniform(-1, 1, (legs, moves, 2)).astype(np.float32)
+    actions[np.arange(moves)[None, :] >= last_moving[:, None]] = 0.0
+    move_from = (np.arange(legs)[:, None] * (moves + 1) + np.arange(moves)[None, :]).reshape(-1)
+    got = base.recorded_leg_moves(jnp.asarray(move_from), jnp.asarray(actions.reshape(-1, 2)), legs * (moves + 1))
+    assert int(got) == last_moving.max()
+    vm = viewmap.build(jnp.asarray(rng.random((legs * (moves + 1), 24, 40), dtype=np.float32)), jnp.asarray(move_from),
+                       jnp.asarray(actions.reshape(-1, 2)))
+    assert int(vm.leg_moves) == last_moving.max()
+    cases = ((5, 40, int(np.ceil(1.25 * (np.ceil(1.1 * 5) + 2)))), (30, 40, 40), (30, 47, 44),
+             (30, 90, 44))  # the cap (the protocol's, from the arena) decides nothing below it
+    for leg, limit, want in cases:
+        assert int(base.task_budget(limit, True, jnp.int32(leg))) == want, (leg, limit)
+    assert int(base.task_budget(40, False, jnp.int32(5))) == 40

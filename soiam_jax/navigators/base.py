@@ -48,6 +48,29 @@ class Knowledge:
     the_map: graph.Map  # the topological map (Sec. 4.3.1)
     among: Array | None  # [C] bool nodes localization may pick (`localize.on_map`), None: all
     encoder: dict | None  # the learned input layer, None for raw pixel windows
+    leg_moves: Array | None = None  # int32 the longest leg's recorded moves (`recorded_leg_moves`)
+
+
+def recorded_leg_moves(move_from: Array, actions: Array, n_views: int) -> Array:
+    """int32: the moves of the exploration's longest leg up to its last move that drove or
+    turned (a guide that stopped the robot at its place ended the leg's record there). A leg
+    begins at a view no move reaches; move t leads from view `move_from[t]` by `actions[t]`.
+    The robot's own record: no pose or site enters it."""
+    reached = jnp.zeros(n_views, bool).at[move_from + 1].set(True)
+    idx = jnp.arange(n_views)
+    step = idx - jax.lax.cummax(jnp.where(~reached, idx, 0))  # each view's place in its leg
+    moving = jnp.any(actions != 0, axis=-1)
+    return jnp.max(jnp.where(moving, step[move_from] + 1, 0)).astype(jnp.int32)
+
+
+def task_budget(max_moves: int, fit: bool, leg_moves: Array | None) -> Array:
+    """int32 the moves one task may take: `max_moves`, or with `fit` (`nav.moves_fit`) a
+    quarter more than the longest recorded leg with a tenth and 2 to spare (the guide's own
+    margins, `world.routes.budgets`), at most `max_moves`."""
+    if not fit or leg_moves is None:
+        return jnp.int32(max_moves)
+    leg = jnp.ceil(1.1 * leg_moves.astype(jnp.float32)) + 2
+    return jnp.minimum(jnp.ceil(1.25 * leg), max_moves).astype(jnp.int32)
 
 
 @pytree_dataclass()
@@ -63,7 +86,8 @@ class Learned:
     def knowledge(self) -> Knowledge:
         """The memory as the paper's navigator reads it."""
         return Knowledge(places=self.state.places, labels=self.labels, the_map=self.the_map, among=self.among,
-                         encoder=self.trace.encoder)
+                         encoder=self.trace.encoder,
+                         leg_moves=recorded_leg_moves(self.trace.move_from, self.trace.actions, self.trace.poses.shape[0]))
 
 
 @pytree_dataclass()

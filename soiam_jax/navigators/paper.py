@@ -91,6 +91,7 @@ class PaperNavigator:
     penalty: Array | None  # `as_penalty(failure_penalty)`
     max_moves: int
     hypotheses: int = 1
+    budget: Array | None = None  # int32 moves this task may take (`base.task_budget`), at most max_moves; None: max_moves
 
     def init(self, key: Array) -> PaperCarry:
         """Running, no plan yet, no failures remembered."""
@@ -131,7 +132,7 @@ class PaperNavigator:
                   jnp.where(running & at_goal, REACHED,
                   jnp.where(running & ~plan.reachable, NO_PATH, outcome)))
         go = outcome == RUNNING
-        budget_left = moves < self.max_moves
+        budget_left = moves < (self.max_moves if self.budget is None else self.budget)
         outcome = jnp.where(go & ~budget_left, OUT_OF_MOVES, outcome)
         go = go & budget_left
         action = jnp.where(go, plan.actions[jnp.clip(fragment, 0, c - 1)], 0.0)

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax import localize
-from soiam_jax.navigators.base import LOST, Goals, Knowledge, Learned
+from soiam_jax.navigators.base import LOST, Goals, Knowledge, Learned, task_budget
 from soiam_jax.navigators.paper import PaperNavigator, as_penalty
 
 Array = jax.Array
@@ -44,7 +44,8 @@ def make(config, knowledge: Knowledge, goal_mask: Array) -> PaperNavigator:
     """The paper's rule to the goal places `goal_mask` [C]."""
     return PaperNavigator(knowledge=knowledge, goal_mask=goal_mask, sigma=config.nav.sigma,
                           penalty=as_penalty(config.paper.failure_penalty), max_moves=config.nav.moves,
-                          hypotheses=int(config.paper.hypotheses))
+                          hypotheses=int(config.paper.hypotheses),
+                          budget=task_budget(config.nav.moves, config.nav.moves_fit, knowledge.leg_moves))
 
 
 def finish(config, episode, goal_cluster: Array):

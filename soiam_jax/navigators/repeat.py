@@ -119,6 +119,7 @@ class RepeatNavigator:
     arrive_tracked: bool = False  # arrive only at a goal view reached as expected, not by a jump of the belief
     track_absolute: bool = False  # keep to the expected view only within `track_ratio` × the map's scale
     goal_sweep: int = 0  # turns (±SWEEP_RAD, ±2·SWEEP_RAD, ...) looking for a goal view the last move should have shown
+    budget: Array | None = None  # int32 moves this task may take (`base.task_budget`), at most max_moves; None: max_moves
     arrive_entered: bool = False  # arrive only on a goal spot the belief entered by an expected move, not by a jump
 
     def init(self, key: Array) -> RepeatCarry:
@@ -240,7 +241,7 @@ class RepeatNavigator:
         searched = jnp.where(plan.reachable | sweeping, 0, searched + 1)
         hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
         outcome = jnp.where((outcome == RUNNING) & hopeless, jnp.where(known, NO_PATH, LOST), outcome)
-        go = (outcome == RUNNING) & (moves < self.max_moves)
+        go = (outcome == RUNNING) & (moves < (self.max_moves if self.budget is None else self.budget))
         outcome = jnp.where((outcome == RUNNING) & ~go, OUT_OF_MOVES, outcome)
         action = jnp.where(go, action, 0.0)
         sought_view = expected

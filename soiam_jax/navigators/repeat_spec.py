@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax.navigators import repeat, viewmap
-from soiam_jax.navigators.base import Goals, Learned
+from soiam_jax.navigators.base import Goals, Learned, task_budget
 from soiam_jax.navigators.repeat import RepeatNavigator
 
 Array = jax.Array
@@ -65,4 +65,5 @@ def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator
                            sequence=r.sequence, heading_gate=r.heading_gate,
                            confirm_start=r.confirm_start, arrive_tracked=r.arrive_tracked,
                            track_absolute=r.track_absolute, goal_sweep=r.goal_sweep, arrive_entered=r.arrive_entered,
-                           min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"))
+                           min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"),
+                           budget=task_budget(config.nav.moves, config.nav.moves_fit, view_map.leg_moves))

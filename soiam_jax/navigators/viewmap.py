@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax import graph, views
-from soiam_jax.navigators.base import pytree_dataclass
+from soiam_jax.navigators.base import pytree_dataclass, recorded_leg_moves
 from soiam_jax.world import camera
 
 Array = jax.Array
@@ -40,6 +40,7 @@ class ViewMap:
     home: Array | None = None  # [N] bool views where a leg began: its first, and those turned to on the spot from it
     ambiguous: Array | None = None  # [N] bool views that match another view of their spot at another heading
     heading: Array | None = None  # [N] each view's heading from its leg's first view, by the recorded turns (odometry)
+    leg_moves: Array | None = None  # int32 the longest leg's recorded moves (`base.recorded_leg_moves`)
 
 
 def smooth(strips: Array, blur: float) -> Array:
@@ -139,7 +140,8 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
                         support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
     return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean, home=home,
-                   ambiguous=ambiguous, heading=leg_headings(move_from, actions, reached))
+                   ambiguous=ambiguous, heading=leg_headings(move_from, actions, reached),
+                   leg_moves=recorded_leg_moves(move_from, actions, n))
 
 
 def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Array, Array]:

@@ -106,11 +106,13 @@ class Protocol:
 
 
 def fit_budgets(config: Config, legs: bool = True, nav: bool = True) -> Config:
-    """`config` with `explore.guide_leg_moves` (if `legs`) and `nav.moves` (if `nav`) raised
-    to what the scene's slowest guided leg needs (`routes.leg_moves`: the guide's own moves
-    along its route, the turn around and the facing turn included; `routes.budgets`) where
-    `explore.guide_leg_fit` / `nav.moves_fit` ask for it; never lowered. Host-side, from
-    the scene's MuJoCo model; a scene without places is left to the scene checks."""
+    """`config` with `explore.guide_leg_moves` (if `legs`) raised to what the scene's slowest
+    guided leg needs (`routes.leg_moves`: the guide's own moves along its route, the turn
+    around and the facing turn included; `routes.budgets`) where `explore.guide_leg_fit`
+    asks for it, and `nav.moves` (if `nav`, with `nav.moves_fit`) to a quarter more than
+    such a leg: the most a task may take. Never lowered. Host-side, from the scene's MuJoCo
+    model (the guide's knowledge); a navigator's own budget comes from the legs it recorded
+    (`navigators.base.task_budget`). A scene without places is left to the scene checks."""
     fit_legs, fit_nav = legs and config.explore.guide_leg_fit, nav and config.nav.moves_fit
     if not (fit_legs or fit_nav):
         return config
