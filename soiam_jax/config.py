@@ -197,10 +197,12 @@ class RepeatConfig:
     track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
     goal_sweep: int = 0  # turns about the spot looking for a goal view the last move should have shown (0: none)
     arrive_entered: bool = False  # arrive only on a goal spot entered by a move the plan expected to end there, not by a jump
+    approach: int = 0  # > 0: after this many views met in a row, the last drive and turns to the goal are replayed unseen
+    approach_drives: int = 1  # ... from where at most this many recorded drives are left to the goal
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept"),
-                          non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep"))
+                          non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach", "approach_drives"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

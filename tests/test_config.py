@@ -32,7 +32,8 @@ def test_dotted_overrides_are_typed_and_validated_per_group():
 def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     dotted = {f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)}
     new = {"nav.navigator", "explore.guide_face_place", "explore.guide_dock", "explore.guide_leg_fit",
-           "nav.moves_fit", "eval.spawn_jitter", "repeat.goal_sweep", "repeat.arrive_entered"}  # fields no earlier version had under another name
+           "nav.moves_fit", "eval.spawn_jitter", "repeat.goal_sweep", "repeat.arrive_entered",
+           "repeat.approach", "repeat.approach_drives"}  # fields no earlier version had under another name
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
     assert Config.from_dict(json.loads(json.dumps(dataclasses.asdict(config)))) == config

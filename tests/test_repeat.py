@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from soiam_jax import graph
 from soiam_jax.navigators import repeat, viewmap
 from soiam_jax.world import env
 
@@ -413,3 +414,32 @@ def test_recorded_leg_moves_and_the_task_budget_against_a_numpy_reference():
     for leg, limit, want in cases:
         assert int(base.task_budget(limit, True, jnp.int32(leg))) == want, (leg, limit)
     assert int(base.task_budget(40, False, jnp.int32(5))) == 40
+
+
+def test_approach_replays_the_last_drive_and_turns_unseen_after_drives_met_in_a_row():
+    """Goal view 6, reached from view 4 by a turn (to 5) and a drive. A robot whose last two
+    recorded drives (the second from 3 to 4) showed the views they should has one drive left:
+    with `approach=2` it replays the turn and the drive while its camera shows nothing it
+    knows (view 7's image, of the other leg), and arrives. After one such drive only, or
+    without `approach`, it re-localizes at view 7 instead, from where no recorded move leads
+    to the goal."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(13).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    assert int(repeat.drives_left(vm, graph.plan_multi(vm.the_map, jnp.arange(9) == 4, goal), jnp.int32(0))) == 1
+    assert int(repeat.drives_left(vm, graph.plan_multi(vm.the_map, jnp.arange(9) == 2, goal), jnp.int32(0))) == 2
+    for approach, streak, arrives in ((2, 1, True), (2, 0, False), (0, 1, False)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, approach=approach, arrive_tracked=True,
+                                     arrive_entered=True, min_correction=float("inf"))
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), expected=jnp.int32(4), acted_at=jnp.int32(3),
+                                    moves=jnp.int32(3), streak=jnp.int32(streak))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[4]))  # the drive showed view 4: turn to view 5
+        np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)
+        assert (int(carry.streak), bool(carry.approaching)) == (streak + 1, arrives), (approach, streak)
+        carry, decision = nav.decide(carry, jnp.asarray(strips[7]))  # view 5 not recognised
+        if arrives:
+            np.testing.assert_allclose(np.asarray(decision.action), actions[5], atol=1e-6)
+            assert int(carry.expected) == 6
+        carry, _ = nav.decide(carry, jnp.asarray(strips[7]))  # nor view 6
+        assert (int(carry.outcome) == repeat.REACHED) == arrives, (approach, streak)

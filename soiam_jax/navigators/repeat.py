@@ -33,7 +33,12 @@ Built from known pieces (docs/findings.md measures each):
   robot about where it stands, up to that many turns, when the move that should have
   shown a goal view did not (close to a place a few centimetres of slip change its
   close-up views and leave it facing too far off for the shift matching), before it
-  re-localizes.
+  re-localizes; `approach` (k ≥ 1) makes the last leg of the route a replay of the record: from
+  a view reached by k recorded drives in a row that showed their views, with at most one recorded drive left to the goal
+  (the drive onto the goal's spot and the turns there), the robot keeps to the plan's
+  recorded moves whether or not it recognises their views, and arrives at their end. At a
+  few centimetres from a poster a view changes too much with slip to be recognised, while
+  the record of the last drive and turns stays within the success radius.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -63,6 +68,7 @@ RAD_PER_PX = views.RAD_PER_PX
 TURN_RAD_PER_UNIT = viewmap.TURN_RAD_PER_UNIT
 CONFIRM_MOVES = 2  # a start believed at the goal is confirmed this many recorded moves back (12 cm)
 SWEEP_RAD = 0.2  # rad: the goal sweep's step, a little over the heading the shift matching absorbs (8 px)
+DRIVE = 0.1  # a recorded move drives (rather than turns on the spot) when its wheels' mean speed exceeds this
 CONFIRM_RATIO = 1.4  # ... where its view must lie within this × the map's scale of some view (docs/findings.md)
 
 
@@ -90,11 +96,13 @@ class RepeatCarry:
     backoff: Array  # int32 recorded moves still to back off before the start is confirmed (-1: not started)
     swept: Array  # int32 turns of the goal sweep made (0: none; goal_sweep + 1: spent until the route is found again)
     entered: Array  # bool the belief is on the goal's spot, reached by a move the plan expected to end there
+    streak: Array  # int32 recorded drives in a row that showed the view they were expected to
+    approaching: Array  # bool on the final approach: the plan's recorded moves are kept to, seen or not
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
-                          "arrive_entered"))
+                          "arrive_entered", "approach", "approach_drives"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -121,6 +129,8 @@ class RepeatNavigator:
     goal_sweep: int = 0  # turns (±SWEEP_RAD, ±2·SWEEP_RAD, ...) looking for a goal view the last move should have shown
     budget: Array | None = None  # int32 moves this task may take (`base.task_budget`), at most max_moves; None: max_moves
     arrive_entered: bool = False  # arrive only on a goal spot the belief entered by an expected move, not by a jump
+    approach: int = 0  # > 0: after this many drives in a row met as expected, the last drive and turns to the goal are replayed unseen
+    approach_drives: int = 1  # ... from where at most this many recorded drives are left
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -130,7 +140,8 @@ class RepeatNavigator:
                            expected=jnp.int32(-1), acted_at=jnp.int32(-1),
                            failed=jnp.full((FAILED_EDGES, 2), n, jnp.int32), first_plan=empty_plan(n, 2),
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
-                           backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False))
+                           backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False),
+                           streak=jnp.int32(0), approaching=jnp.bool_(False))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -151,10 +162,14 @@ class RepeatNavigator:
         relative = jnp.bool_(False) if self.track_absolute else d_expected <= self.candidate_ratio * best
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
+        met = tracking  # the expected view was seen (not merely assumed, below)
         blind = jnp.bool_(False)
         if self.goal_sweep > 0:  # at the goal's spot the recorded turns to the goal view are kept to, seen or not
             blind = lost_track & (goal_spot(vm, self.goal) & ~self.goal)[jnp.maximum(expected, 0)]
             tracking, lost_track = tracking | blind, lost_track & ~blind
+        if self.approach > 0:  # on the final approach the record is followed, its views seen or not
+            unseen = lost_track & carry.approaching
+            tracking, lost_track, blind = tracking | unseen, lost_track & ~unseen, blind | unseen
         came_from = jnp.where(acted_at == expected, -1, acted_at)  # the view the failed move left (none: a turn)
         slot = jnp.where(lost_track & (came_from >= 0), replans % FAILED_EDGES, FAILED_EDGES)
         failed = failed.at[slot].set(jnp.stack([jnp.maximum(came_from, 0), expected]), mode="drop")
@@ -223,6 +238,13 @@ class RepeatNavigator:
         offset = views.heading_offset(smin[here])
         if self.link_heading:  # the heading against the view seen, less the turns the links passed stand for
             offset = jnp.where(plan.reachable, link_offset(vm, plan, first_move, smin), offset)
+        recorded = vm.the_map.action[jnp.maximum(acted_at, 0), jnp.maximum(expected, 0)]
+        drove = (acted_at >= 0) & (acted_at != expected) & (jnp.abs(recorded[0] + recorded[1]) / 2 > DRIVE)
+        streak = jnp.where(met, carry.streak + drove.astype(jnp.int32), 0)  # recorded drives that showed their view
+        approaching = carry.approaching
+        if self.approach > 0:  # the last drive onto the goal's spot and the turns there: replay the record
+            approaching = approaching | (running & plan.reachable & ~homing & (streak >= self.approach)
+                                         & (drives_left(vm, plan, first_move) <= self.approach_drives))
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here) & ~blind  # one correction per view
         move = jnp.where(correct, turn_action(-offset), vm.the_map.action[here, jnp.maximum(nxt, 0)])
         action = jnp.where(plan.reachable, move, turn_action(jnp.float32(self.search_turn)))
@@ -259,7 +281,9 @@ class RepeatNavigator:
         carry = dataclasses.replace(carry, outcome=outcome, moves=moves + step, replans=replans, expected=expected,
                                     acted_at=acted_at, failed=failed, first_plan=first, searched=searched,
                                     candidates=last, heading=heading, backoff=backoff, swept=swept,
-                                    entered=jnp.where(go, entered, carry.entered))
+                                    entered=jnp.where(go, entered, carry.entered),
+                                    streak=jnp.where(go, streak, carry.streak),
+                                    approaching=jnp.where(go, approaching, carry.approaching))
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:
@@ -296,6 +320,17 @@ def first_move_of(view_map: ViewMap, plan) -> Array:
     k = jnp.arange(nodes.shape[0])
     step = (k < plan.num_nodes - 1) & (view_map.the_map.support[nodes, jnp.roll(nodes, -1)] > 0)
     return jnp.where(jnp.any(step), jnp.argmax(step), jnp.maximum(plan.num_nodes - 1, 0)).astype(jnp.int32)
+
+
+def drives_left(view_map: ViewMap, plan, first_move: Array) -> Array:
+    """int32: the recorded moves from `plan.nodes[first_move]` on that drive (the wheels'
+    mean speed above `DRIVE`) rather than turn on the spot."""
+    nodes = jnp.maximum(plan.nodes, 0)
+    nxt = jnp.roll(nodes, -1)
+    k = jnp.arange(nodes.shape[0])
+    a = view_map.the_map.action[nodes, nxt]
+    step = (k >= first_move) & (k < plan.num_nodes - 1) & (view_map.the_map.support[nodes, nxt] > 0)
+    return jnp.sum(step & (jnp.abs(a[:, 0] + a[:, 1]) / 2 > DRIVE)).astype(jnp.int32)
 
 
 def link_offset(view_map: ViewMap, plan, first_move: Array, shift: Array) -> Array:

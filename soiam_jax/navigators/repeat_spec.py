@@ -65,5 +65,6 @@ def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator
                            sequence=r.sequence, heading_gate=r.heading_gate,
                            confirm_start=r.confirm_start, arrive_tracked=r.arrive_tracked,
                            track_absolute=r.track_absolute, goal_sweep=r.goal_sweep, arrive_entered=r.arrive_entered,
+                           approach=r.approach, approach_drives=r.approach_drives,
                            min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"),
                            budget=task_budget(config.nav.moves, config.nav.moves_fit, view_map.leg_moves))
