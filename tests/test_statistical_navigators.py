@@ -57,9 +57,10 @@ def tour():
 
 
 def test_exp4_papers_navigator_beats_the_random_walk(tour):
-    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms: measured 32/128 against the random
-    walk's 10/128 (25/128 against 12/128 on the seeds of results/ABLATION.md, in one
-    program; this assertion depends on its pinned seeds)."""
+    """Experiment 4 (Sec. 5.6), 32 seeds x 4 rooms: measured 29/128 against the random
+    walk's 10/128 on 2026-12-22, p = 0.0007 (25/128 against 12/128 on the seeds of
+    results/ABLATION.md, in one program; this assertion depends on its pinned seeds: the
+    first 24 alone give 21/96 against 9/96, p = 0.014, so all 32 are kept)."""
     m_paper = tour[0][0]
     assert greater(m_paper["success"], m_paper["baseline_success"]) < 0.01
 
@@ -76,8 +77,9 @@ def test_exp4_repeat_navigator_beats_the_papers_and_the_random_walk(tour):
 def test_exp3_commands_after_the_tour_reach_their_places(tour):
     """Experiment 3's four commands after Exp 4's tour (`exp3_tour`: start at a place, goal
     by word), 8 seeds x 4 commands: the repeat navigator drives its recorded moves backwards
-    and across links (measured 27/32 on 2026-12-20, the word bound where the guide named
-    the place and the guide's legs ending at it; 62/64 on the first 16 seeds of the sweep on
+    and across links, and arrives only where its plan led it, after confirming a start
+    believed at the goal (measured 28/32 on 2026-12-22; 27/32 on 2026-12-20 without those
+    rules; 62/64 on the first 16 seeds of the sweep on
     2026-12-17, bound by true position; the paper's navigator 0/64, the random walk 0/64)."""
     m = tour[0][2]
     assert greater(m["success"], m["baseline_success"]) < 0.01

@@ -15,12 +15,16 @@ from soiam_jax.protocols.exp4 import EXP4
 
 GUIDE = {k: v for k, v in EXP4.settings.items() if k.startswith(("explore.", "memory."))}
 REPEAT = {"nav.navigator": "repeat", "repeat.reverse": True, "repeat.links": True, "nav.moves": 40}
+# Experiment 3's commands start at a place: a start believed at the goal is confirmed first, and
+# arrival needs the goal reached as planned (the tour's rules, docs/findings.md).
+ARRIVAL = {"repeat.confirm_start": True, "repeat.arrive_tracked": True, "repeat.arrive_entered": True}
 
 EXP3_TOUR = Protocol(
     name="exp3_tour",
     title="Experiment 3's commands after Experiment 4's guided tour",
     section="Sec. 5.5 with Sec. 5.6's exploration",
-    settings={**GUIDE, **REPEAT, "world.scene": "exp3_symbols", "nav.goal_by": "word", "nav.word_binding": "visit"},
+    settings={**GUIDE, **REPEAT, "world.scene": "exp3_symbols", "nav.goal_by": "word", "nav.word_binding": "visit",
+              **ARRIVAL},
     commands=COMMANDS,
     guide_legs={"full": 4, "quick": 4},
 )
