@@ -197,7 +197,7 @@ class RepeatConfig:
     track_absolute: bool = False  # keep to the expected view only within track_ratio × the view map's scale (not while it is merely the best)
     goal_sweep: int = 0  # turns about the spot looking for a goal view the last move should have shown (0: none)
     arrive_entered: bool = False  # arrive only on a goal spot entered by a move the plan expected to end there, not by a jump
-    approach: int = 0  # > 0: after this many views met in a row, the last drive and turns to the goal are replayed unseen
+    approach: int = 0  # > 0: after this many recorded drives in a row met as expected, the last drive and turns to the goal are replayed unseen
     approach_drives: int = 1  # ... from where at most this many recorded drives are left to the goal
 
     def __post_init__(self):

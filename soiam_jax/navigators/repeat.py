@@ -33,12 +33,14 @@ Built from known pieces (docs/findings.md measures each):
   robot about where it stands, up to that many turns, when the move that should have
   shown a goal view did not (close to a place a few centimetres of slip change its
   close-up views and leave it facing too far off for the shift matching), before it
-  re-localizes; `approach` (k ≥ 1) makes the last leg of the route a replay of the record: from
-  a view reached by k recorded drives in a row that showed their views, with at most one recorded drive left to the goal
-  (the drive onto the goal's spot and the turns there), the robot keeps to the plan's
-  recorded moves whether or not it recognises their views, and arrives at their end. At a
-  few centimetres from a poster a view changes too much with slip to be recognised, while
-  the record of the last drive and turns stays within the success radius.
+  re-localizes; `approach` (k ≥ 1) makes the end of the route a replay of the record: from a
+  view reached by k recorded drives in a row that showed their views, with at most
+  `approach_drives` recorded drives left (1: the drive onto the goal's spot and the turns
+  there), the robot keeps to the plan's recorded moves whether or not it recognises their
+  views, and arrives at their end. A few centimetres from a poster a view changes too much
+  with slip to be recognised, while the record of the last drive stays within the success
+  radius; but drives met only by the relative match can follow a route the robot is not
+  on, so it is off by default (docs/findings.md).
 It reads only its camera and its view map; the goal is a set of views.
 """
 
