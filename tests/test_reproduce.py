@@ -276,8 +276,9 @@ def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
         assert (r.max_shift, r.correct_heading, r.candidate_ratio, r.track_ratio, r.view_blur) == (
             0, False, 1.0, 0.0, 0.0), name
         assert not any((r.remove_mean, r.spots, r.links, r.reverse, r.link_heading, r.home_search,
-                        r.distinctive, r.sure_arrival, r.sequence, r.confirm_start)), name
-        assert r.failure_penalty == 0.0 and r.heading_gate == 0.0, name
+                        r.distinctive, r.sure_arrival, r.sequence, r.confirm_start, r.arrive_tracked,
+                        r.arrive_entered, r.track_absolute)), name
+        assert r.failure_penalty == 0.0 and r.heading_gate == 0.0 and r.goal_sweep == 0 and r.approach == 0, name
     for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
         changed = {k for k in settings if settings[k] != bare.get(k)}
         assert 1 <= len(changed) <= 2 and "nav.navigator" not in changed, name

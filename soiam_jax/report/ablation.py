@@ -45,7 +45,8 @@ BARE = {"nav.navigator": "repeat", "repeat.max_shift": 0, "repeat.correct_headin
         "repeat.track_ratio": 0.0, "repeat.view_blur": 0.0, "repeat.remove_mean": False, "repeat.spots": False,
         "repeat.failure_penalty": 0.0, "repeat.links": False, "repeat.reverse": False, "repeat.link_heading": False,
         "repeat.home_search": False, "repeat.distinctive": False, "repeat.sure_arrival": False, "repeat.sequence": False,
-        "repeat.heading_gate": 0.0, "repeat.confirm_start": False}
+        "repeat.heading_gate": 0.0, "repeat.confirm_start": False, "repeat.arrive_tracked": False,
+        "repeat.arrive_entered": False, "repeat.track_absolute": False, "repeat.goal_sweep": 0, "repeat.approach": 0}
 _ALONE = "  + "
 
 VARIANTS += (
