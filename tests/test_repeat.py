@@ -436,7 +436,8 @@ def test_approach_replays_the_last_drive_and_turns_unseen_after_drives_met_in_a_
                                     moves=jnp.int32(3), streak=jnp.int32(streak))
         carry, decision = nav.decide(carry, jnp.asarray(strips[4]))  # the drive showed view 4: turn to view 5
         np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)
-        assert (int(carry.streak), bool(carry.approaching)) == (streak + 1, arrives), (approach, streak)
+        counted = streak + 1 if approach else streak  # drives are counted only for the replay
+        assert (int(carry.streak), bool(carry.approaching)) == (counted, arrives), (approach, streak)
         carry, decision = nav.decide(carry, jnp.asarray(strips[7]))  # view 5 not recognised
         if arrives:
             np.testing.assert_allclose(np.asarray(decision.action), actions[5], atol=1e-6)

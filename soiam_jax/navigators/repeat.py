@@ -240,11 +240,11 @@ class RepeatNavigator:
         offset = views.heading_offset(smin[here])
         if self.link_heading:  # the heading against the view seen, less the turns the links passed stand for
             offset = jnp.where(plan.reachable, link_offset(vm, plan, first_move, smin), offset)
-        recorded = vm.the_map.action[jnp.maximum(acted_at, 0), jnp.maximum(expected, 0)]
-        drove = (acted_at >= 0) & (acted_at != expected) & (jnp.abs(recorded[0] + recorded[1]) / 2 > DRIVE)
-        streak = jnp.where(met, carry.streak + drove.astype(jnp.int32), 0)  # recorded drives that showed their view
-        approaching = carry.approaching
+        streak, approaching = carry.streak, carry.approaching
         if self.approach > 0:  # the last drive onto the goal's spot and the turns there: replay the record
+            recorded = vm.the_map.action[jnp.maximum(acted_at, 0), jnp.maximum(expected, 0)]
+            drove = (acted_at >= 0) & (acted_at != expected) & is_drive(recorded)
+            streak = jnp.where(met, streak + drove.astype(jnp.int32), 0)  # recorded drives that showed their view
             approaching = approaching | (running & plan.reachable & ~homing & (streak >= self.approach)
                                          & (drives_left(vm, plan, first_move) <= self.approach_drives))
         correct = (jnp.abs(offset) > self.min_correction) & (acted_at != here) & ~blind  # one correction per view
@@ -325,14 +325,19 @@ def first_move_of(view_map: ViewMap, plan) -> Array:
 
 
 def drives_left(view_map: ViewMap, plan, first_move: Array) -> Array:
-    """int32: the recorded moves from `plan.nodes[first_move]` on that drive (the wheels'
-    mean speed above `DRIVE`) rather than turn on the spot."""
+    """int32: the recorded moves from `plan.nodes[first_move]` on that drive (`is_drive`)."""
     nodes = jnp.maximum(plan.nodes, 0)
     nxt = jnp.roll(nodes, -1)
     k = jnp.arange(nodes.shape[0])
     a = view_map.the_map.action[nodes, nxt]
     step = (k >= first_move) & (k < plan.num_nodes - 1) & (view_map.the_map.support[nodes, nxt] > 0)
-    return jnp.sum(step & (jnp.abs(a[:, 0] + a[:, 1]) / 2 > DRIVE)).astype(jnp.int32)
+    return jnp.sum(step & is_drive(a)).astype(jnp.int32)
+
+
+def is_drive(action: Array) -> Array:
+    """bool [...]: the action [..., 2] drives (the wheels' mean speed above `DRIVE`)
+    rather than turns on the spot."""
+    return jnp.abs(action[..., 0] + action[..., 1]) / 2 > DRIVE
 
 
 def link_offset(view_map: ViewMap, plan, first_move: Array, shift: Array) -> Array:
