@@ -8,6 +8,7 @@ navigator measured in the same run.
 
     python scripts/bench_navigators.py                      # tour, 16 seeds (CPU)
     python scripts/bench_navigators.py --seeds 256 --json docs/bench_navigators_gpu.json
+    python scripts/bench_navigators.py --variant repeat.belief=false   # a third row: the repeat navigator so changed
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ def main():
     p.add_argument("--seeds", type=int, default=16)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--json", default=None, help="write the rows here")
+    p.add_argument("--variant", action="append", default=[], metavar="KEY=VALUE",
+                   help="also time the repeat navigator with these config fields changed (a third row)")
     args = p.parse_args()
     base = protocols.get(args.protocol).config("full")
     world = experiment.load_world(base)
@@ -44,8 +47,11 @@ def main():
     print(f"# bench_navigators: {info['device_kind']} x{info['devices']} ({info['backend']}), jax {jax.__version__}; "
           f"{args.protocol}: {args.seeds} seeds x {tasks} tasks x {base.nav.moves} moves")
     rows = []
-    for name in ("paper", "repeat"):
-        config = base.replace({"nav.navigator": name})
+    variants = [("paper", "paper", []), ("repeat", "repeat", [])]
+    if args.variant:
+        variants.append(("repeat, " + ", ".join(args.variant), "repeat", args.variant))
+    for name, navigator, overrides in variants:
+        config = base.replace({"nav.navigator": navigator}).with_overrides(overrides)
         fn = jax.jit(jax.vmap(lambda k, s, t: experiment.evaluate(world, config, k, s, t)["metrics"]))
         t0 = time.perf_counter()
         compiled = fn.lower(k_eval, *learned).compile()

@@ -101,15 +101,16 @@ def shortest_path(cost: Array, src: Array, dst: Array):
     return shortest_path_multi(cost, slots == src, slots == dst)
 
 
-def shortest_path_multi(cost: Array, sources: Array, targets: Array):
+def shortest_path_multi(cost: Array, sources: Array, targets: Array, start_cost: Array | None = None):
     """Multi-source, multi-target Dijkstra on a dense [N, N] cost matrix: the shortest path
     from any node with `sources` [N] bool to any node with `targets` [N] bool (all sources
-    start at distance 0; the nearest target wins, ties to the smallest id). Same returns
-    as `shortest_path`; no source or no reachable target gives reachable=False."""
+    start at distance 0, or at `start_cost` [N]; the nearest target wins, ties to the
+    smallest id). Same returns as `shortest_path`; no source or no reachable target gives
+    reachable=False."""
     n = cost.shape[0]
     sources = jnp.asarray(sources, bool)
     targets = jnp.asarray(targets, bool)
-    dist0 = jnp.where(sources, 0.0, jnp.inf).astype(cost.dtype)
+    dist0 = jnp.where(sources, 0.0 if start_cost is None else start_cost, jnp.inf).astype(cost.dtype)
 
     def relax(_, carry):
         dist, done, prev = carry
@@ -147,14 +148,15 @@ def plan(the_map: Map, src: Array, dst: Array) -> Plan:
     return plan_multi(the_map, slots == src, slots == dst)
 
 
-def plan_multi(the_map: Map, sources: Array, targets: Array) -> Plan:
+def plan_multi(the_map: Map, sources: Array, targets: Array, start_cost: Array | None = None) -> Plan:
     """`plan` from any of several possible current places `sources` [C] bool to any of
     several goal places `targets` [C] bool (multi-hypothesis localization; a deviation from
     the paper's single nearest node, see `soiam_jax.navigate`). With one source and one
-    target it is `plan`."""
+    target it is `plan`. `start_cost` [C] adds a cost to starting at each source (an
+    unlikely place costs more: `navigators.belief`)."""
     sources = jnp.asarray(sources, bool) & the_map.places
     targets = jnp.asarray(targets, bool) & the_map.places
-    nodes, num, reachable, _ = shortest_path_multi(the_map.cost, sources, targets)
+    nodes, num, reachable, _ = shortest_path_multi(the_map.cost, sources, targets, start_cost)
     num = jnp.where(reachable, num, 0)
     nodes = jnp.where(reachable, nodes, -1)
     k = jnp.arange(nodes.shape[0])

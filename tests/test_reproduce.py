@@ -277,7 +277,7 @@ def test_an_ablation_table_shows_pieces_off_and_pieces_alone_apart():
             0, False, 1.0, 0.0, 0.0), name
         assert not any((r.remove_mean, r.spots, r.links, r.reverse, r.link_heading, r.home_search,
                         r.distinctive, r.sure_arrival, r.sequence, r.confirm_start, r.arrive_tracked,
-                        r.arrive_entered, r.track_absolute)), name
+                        r.arrive_entered, r.track_absolute, r.belief)), name
         assert r.failure_penalty == 0.0 and r.heading_gate == 0.0 and r.goal_sweep == 0 and r.approach == 0, name
     for name, settings in ablation.VARIANTS[16:]:  # each piece alone differs from the bare navigator in its piece
         changed = {k for k in settings if settings[k] != bare.get(k)}

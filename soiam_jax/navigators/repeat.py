@@ -40,7 +40,12 @@ Built from known pieces (docs/findings.md measures each):
   views, and arrives at their end. A few centimetres from a poster a view changes too much
   with slip to be recognised, while the record of the last drive stays within the success
   radius; but drives met only by the relative match can follow a route the robot is not
-  on, so it is off by default (docs/findings.md).
+  on, so it is off by default (docs/findings.md); `belief` (a `belief.BeliefModel`) keeps a
+  belief over the views from move to move (a histogram filter whose motion model is the
+  record): the expected view is also kept to while the belief holds it likely, a robot that
+  lost it plans from the likely views (an unlikely view, never at the goal, only when no
+  likely one leads there), and it arrives only where `belief_arrive` of the belief is on the
+  goal's views, else it looks around.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -52,6 +57,7 @@ import jax
 import jax.numpy as jnp
 
 from soiam_jax import graph, views
+from soiam_jax.navigators import belief as beliefs
 from soiam_jax.navigators import viewmap
 from soiam_jax.navigators.base import (
     LOST,
@@ -71,6 +77,7 @@ TURN_RAD_PER_UNIT = viewmap.TURN_RAD_PER_UNIT
 CONFIRM_MOVES = 2  # a start believed at the goal is confirmed this many recorded moves back (12 cm)
 SWEEP_RAD = 0.2  # rad: the goal sweep's step, a little over the heading the shift matching absorbs (8 px)
 DRIVE = 0.1  # a recorded move drives (rather than turns on the spot) when its wheels' mean speed exceeds this
+UNLIKELY_START = 1e4  # a plan's cost of starting at a view outside the likely ones: any likely start comes first
 CONFIRM_RATIO = 1.4  # ... where its view must lie within this × the map's scale of some view (docs/findings.md)
 
 
@@ -100,11 +107,13 @@ class RepeatCarry:
     entered: Array  # bool the belief is on the goal's spot, reached by a move the plan expected to end there
     streak: Array  # int32 recorded drives in a row that showed the view they were expected to
     approaching: Array  # bool on the final approach: the plan's recorded moves are kept to, seen or not
+    belief: Array  # [N] float32 the filtered belief over the views (`belief`; uniform while it is off)
+    action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
-                          "arrive_entered", "approach", "approach_drives"))
+                          "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -133,6 +142,10 @@ class RepeatNavigator:
     arrive_entered: bool = False  # arrive only on a goal spot the belief entered by an expected move, not by a jump
     approach: int = 0  # > 0: after this many drives in a row met as expected, the last drive and turns to the goal are replayed unseen
     approach_drives: int = 1  # ... from where at most this many recorded drives are left
+    belief: beliefs.BeliefModel | None = None  # a filtered belief over the views replaces the one-image candidates
+    belief_ratio: float = 0.5  # ... the robot keeps to the expected view while its belief is at least this × the likeliest one's
+    belief_cost: float = 10.0  # ... a plan may start at a less likely view at this many moves per e-fold of belief
+    belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -143,7 +156,8 @@ class RepeatNavigator:
                            failed=jnp.full((FAILED_EDGES, 2), n, jnp.int32), first_plan=empty_plan(n, 2),
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
                            backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False),
-                           streak=jnp.int32(0), approaching=jnp.bool_(False))
+                           streak=jnp.int32(0), approaching=jnp.bool_(False), belief=beliefs.uniform(n),
+                           action=jnp.zeros(2, jnp.float32))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -163,6 +177,12 @@ class RepeatNavigator:
         d_expected = dmin[jnp.maximum(expected, 0)]
         relative = jnp.bool_(False) if self.track_absolute else d_expected <= self.candidate_ratio * best
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
+        posterior = carry.belief
+        if self.belief is not None:  # the views the moves and images so far make likely, not this image alone
+            posterior = beliefs.observe(self.belief, beliefs.predict(self.belief, vm, carry.belief, carry.action),
+                                        dmin, vm.scale)
+            likely = posterior >= self.belief_ratio * jnp.max(posterior)
+            tracking = tracking | ((expected >= 0) & likely[jnp.maximum(expected, 0)])
         lost_track = running & (expected >= 0) & ~tracking & (moves > 0)
         met = tracking  # the expected view was seen (not merely assumed, below)
         blind = jnp.bool_(False)
@@ -191,12 +211,21 @@ class RepeatNavigator:
             best_agreeing = jnp.min(jnp.where(agrees, dmin, jnp.inf))
             gated = agrees & (dmin <= self.candidate_ratio * best_agreeing)
             near = jnp.where(best_agreeing <= vm.scale, gated, near)  # else the reckoning has gone wrong
+        if self.belief is not None:
+            near = likely
         candidates = jnp.where(tracking, jnp.arange(n) == expected, near)
         if self.sure_arrival:  # a look-alike of the goal could explain the image: plan from the others first
             elsewhere = candidates & ~self.goal
             candidates = jnp.where(jnp.any(elsewhere), elsewhere, candidates)
         trusted = distrusted(vm.the_map, failed, self.failure_penalty)
-        plan = graph.plan_multi(trusted, candidates, self.goal)
+        start_cost = None
+        if self.belief is not None:  # not tracking: start from a likely view, an unlikely one only when no likely one leads on
+            unlikely = jnp.log(jnp.max(posterior) / jnp.maximum(posterior, 1e-30))
+            start_cost = jnp.where(tracking | likely, 0.0, UNLIKELY_START + self.belief_cost * unlikely)
+            # An unlikely start never at the goal itself: that would be an arrival the belief does not hold.
+            fallback = (unlikely <= jnp.log(1 / self.belief.floor)) & ~goal_zone(vm, self.goal)
+            candidates = jnp.where(tracking, candidates, likely | fallback)
+        plan = graph.plan_multi(trusted, candidates, self.goal, start_cost)
         known = best <= self.recognise * vm.scale  # else no stored view is this place: the robot is off its map
         plan = dataclasses.replace(plan, reachable=plan.reachable & known)
         first = jax.tree.map(lambda a, b: jnp.where(running & (moves == 0), a, b), plan, first)
@@ -232,6 +261,10 @@ class RepeatNavigator:
             expected_goal = (expected >= 0) & self.goal[jnp.maximum(expected, 0)]
             jumped = believed_goal & ~tracking & ~expected_goal
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
+        if self.belief is not None:  # arrive only where the belief is sure of the goal; else look around
+            unsure = jnp.sum(jnp.where(goal_zone(vm, self.goal), posterior, 0.0)) < self.belief_arrive
+            at_goal_plan = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing
+            plan = dataclasses.replace(plan, reachable=plan.reachable & ~(at_goal_plan & unsure))
         # A link is no move: the robot is already at the linked view, so it goes on from there.
         first_move = first_move_of(vm, plan)
         here, nxt = plan.nodes[first_move], plan.nodes[jnp.minimum(first_move + 1, n - 1)]
@@ -285,7 +318,8 @@ class RepeatNavigator:
                                     candidates=last, heading=heading, backoff=backoff, swept=swept,
                                     entered=jnp.where(go, entered, carry.entered),
                                     streak=jnp.where(go, streak, carry.streak),
-                                    approaching=jnp.where(go, approaching, carry.approaching))
+                                    approaching=jnp.where(go, approaching, carry.approaching),
+                                    belief=jnp.where(go, posterior, carry.belief), action=action)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:

@@ -46,7 +46,8 @@ BARE = {"nav.navigator": "repeat", "repeat.max_shift": 0, "repeat.correct_headin
         "repeat.failure_penalty": 0.0, "repeat.links": False, "repeat.reverse": False, "repeat.link_heading": False,
         "repeat.home_search": False, "repeat.distinctive": False, "repeat.sure_arrival": False, "repeat.sequence": False,
         "repeat.heading_gate": 0.0, "repeat.confirm_start": False, "repeat.arrive_tracked": False,
-        "repeat.arrive_entered": False, "repeat.track_absolute": False, "repeat.goal_sweep": 0, "repeat.approach": 0}
+        "repeat.arrive_entered": False, "repeat.track_absolute": False, "repeat.goal_sweep": 0, "repeat.approach": 0,
+        "repeat.belief": False}
 _ALONE = "  + "
 
 VARIANTS += (

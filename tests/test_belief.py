@@ -1,0 +1,126 @@
+"""The belief filter over views (`navigators.belief`) against a plain NumPy reference, and
+the repeat navigator with it on a hand-built exploration with a look-alike."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from soiam_jax.navigators import belief, repeat, viewmap
+
+
+def _exploration():
+    """Leg 1: turns on the spot (views 0-3), drives (4), turns (5), drives (6); leg 2 (7-8)
+    turns; view 8 stood still after 7 (a link)."""
+    move_from = np.array([0, 1, 2, 3, 4, 5, 7])
+    actions = np.array([[-0.1, 0.1], [-0.1, 0.1], [-0.1, 0.1], [1.0, 1.0], [0.2, -0.2], [0.9, 1.0], [0.0, 0.0]],
+                       np.float32)
+    return move_from, actions
+
+
+def _reference_predict(model, cost, driven, recorded, prior, action):
+    """Plain NumPy, loop by loop: share over links (each view the largest share of a view
+    linked to it, twice), then follow every recorded move by its resemblance (a row's
+    weights summing to at most 1), plus staying put."""
+    n = len(prior)
+
+    def resemble(b):
+        fwd = (b[0] + b[1]) / 2 - (action[0] + action[1]) / 2
+        turn = viewmap.TURN_RAD_PER_UNIT * ((b[1] - b[0]) - (action[1] - action[0])) / 2
+        turn = (turn + np.pi) % (2 * np.pi) - np.pi
+        return np.exp(-0.5 * ((fwd / model.drive_sigma) ** 2 + (turn / model.turn_sigma) ** 2))
+
+    spread = prior.copy()
+    for _ in range(2):
+        new = spread.copy()
+        for i in range(n):
+            for j in range(n):
+                if i != j and np.isfinite(cost[i, j]) and not driven[i, j]:
+                    new[j] = max(new[j], spread[i])
+        spread = new
+    out = (resemble(np.zeros(2)) + model.unmodelled) * spread
+    for i in range(n):
+        w = np.array([resemble(recorded[i, j]) if driven[i, j] else 0.0 for j in range(n)])
+        w = w / max(1.0, w.sum())
+        out = out + spread[i] * w
+    return out
+
+
+def test_predict_and_observe_against_a_numpy_reference():
+    move_from, actions = _exploration()
+    strips = np.random.default_rng(0).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    model = belief.BeliefModel()
+    rng = np.random.default_rng(1)
+    cost, driven = np.asarray(vm.the_map.cost), np.asarray(vm.the_map.assoc_index) >= 0
+    recorded = np.asarray(vm.the_map.action)
+    for action in (actions[3], actions[4], np.array([0.05, -0.05], np.float32), rng.uniform(-1, 1, 2)):
+        prior = rng.random(9).astype(np.float32)
+        got = np.asarray(belief.predict(model, vm, jnp.asarray(prior), jnp.asarray(action, jnp.float32)))
+        np.testing.assert_allclose(got, _reference_predict(model, cost, driven, recorded, prior, action),
+                                   rtol=1e-5, atol=1e-6)
+    distance = rng.uniform(0.5, 3.0, 9).astype(np.float32)
+    prior = rng.random(9).astype(np.float32)
+    got = np.asarray(belief.observe(model, jnp.asarray(prior), jnp.asarray(distance), jnp.float32(2.0)))
+    mixed = (1 - model.floor) * prior / prior.sum() + model.floor / 9
+    want = mixed * np.exp(-(distance - distance.min()) / (model.temperature * 2.0))
+    np.testing.assert_allclose(got, want / want.sum(), rtol=1e-5)
+
+
+def test_the_belief_follows_the_recorded_drive_the_robot_made():
+    """All the belief at view 3, whose recorded move drives to 4: after that drive nearly all
+    of it is at 4; after a turn on the spot instead, view 3 keeps only the unmodelled share."""
+    move_from, actions = _exploration()
+    strips = np.random.default_rng(2).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    model = belief.BeliefModel()
+    at3 = jnp.zeros(9).at[3].set(1.0)
+    drove = np.asarray(belief.predict(model, vm, at3, jnp.asarray(actions[3])))
+    assert drove[4] > 0.99 and drove[3] < 0.06 and np.sum(drove) < 1.06
+    turned = np.asarray(belief.predict(model, vm, at3, jnp.asarray([-0.5, 0.5])))
+    assert np.max(turned) <= model.unmodelled + 1e-6
+
+
+def test_a_look_alike_seen_once_does_not_take_the_belief_off_the_route():
+    """Views 2 and 6 look alike; the goal is view 6. A robot whose belief is at view 1 makes
+    the recorded move to view 2 and sees that image: without the filter it may be at either
+    and arrives at once; with it, view 6 (no recorded move there resembles the turn made)
+    stays unlikely, so it keeps to its route and replays view 2's recorded move."""
+    move_from, actions = _exploration()
+    strips = np.random.default_rng(4).random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[2]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    for model, outcome, want in ((None, repeat.REACHED, np.zeros(2)),
+                                 (belief.BeliefModel(), repeat.RUNNING, actions[2])):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, belief=model,
+                                     min_correction=float("inf"))
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), belief=jnp.zeros(9).at[1].set(1.0),
+                                    action=jnp.asarray(actions[1]), moves=jnp.int32(1))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[2]))
+        assert int(carry.outcome) == outcome, model
+        np.testing.assert_allclose(np.asarray(decision.action), want, atol=1e-6)
+        if model is not None:
+            assert int(decision.believed) == 2 and float(carry.belief[2]) > 0.9
+
+
+def test_arrival_needs_the_belief_on_the_goal_else_the_robot_looks_around():
+    """Views 2 and 6 look alike and the goal is view 6. With the belief split evenly between
+    them, the robot that sees that image arrives only where half the belief suffices
+    (`belief_arrive` 0.4); at 0.6 it turns on the spot (a search turn) to look again."""
+    move_from, actions = _exploration()
+    strips = np.random.default_rng(4).random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[2]
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), reverse=True)
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    split = jnp.zeros(9).at[2].set(0.5).at[6].set(0.5)
+    for arrive, outcome in ((0.4, repeat.REACHED), (0.6, repeat.RUNNING)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, belief=belief.BeliefModel(),
+                                     belief_arrive=arrive, min_correction=float("inf"))
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), belief=split, moves=jnp.int32(1))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[2]))
+        assert int(carry.outcome) == outcome, arrive
+        if outcome == repeat.RUNNING:
+            np.testing.assert_allclose(np.asarray(decision.action),
+                                       np.asarray(repeat.turn_action(jnp.float32(nav.search_turn))), atol=1e-6)
