@@ -18,8 +18,8 @@ def test_tour_repeat_navigator_beats_the_papers_which_beats_the_random_walk():
     blocks, quick settings, with the protocol's wheel slip and start jitter, on the first 12
     seeds of the test split (held out: no setting was chosen on them). The repeat
     navigator's level is pinned: the lower end of its 95 % interval at least 0.6 (measured
-    38/48, lower end 0.66, before `repeat.arrive_entered`; 220/256 = 86 % on the main job's
-    64 test seeds with it; the target of 0.8 is not reached under wheel slip). This is
+    38/48, lower end 0.66, before `repeat.arrive_entered`; 234/256 = 91 % on the main job's
+    64 test seeds with the belief over the views, `repeat.belief`, 220/256 before it). This is
     also where the paper's navigator is asserted to beat the random walk in Experiment 1's
     room, its best setting there (guided training, goal by image); under slip its margin
     over the walk is weaker (measured 9/48 against 3/48, the repeat navigator 38/48); the
