@@ -185,6 +185,7 @@ class RepeatConfig:
     link_heading: bool = False  # the heading correction also turns by the links a plan passes without a move
     goal_accept: float = 1.0  # a goal image is on the view map only within this × its scale of some view
     goal_ratio: float = 1.0  # a goal image names every view within this × its nearest view's distance
+    goal_stops: float = 0.0  # > 0: a goal image names views where the guide's legs ended when one is within this × the nearest
     failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
@@ -214,7 +215,7 @@ class RepeatConfig:
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
-                                    "approach_drives", "belief_unmodelled", "belief_floor"))
+                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from soiam_jax import views
 from soiam_jax.navigators import belief, repeat, viewmap
 
 
@@ -124,3 +125,24 @@ def test_arrival_needs_the_belief_on_the_goal_else_the_robot_looks_around():
         if outcome == repeat.RUNNING:
             np.testing.assert_allclose(np.asarray(decision.action),
                                        np.asarray(repeat.turn_action(jnp.float32(nav.search_turn))), atol=1e-6)
+
+
+def test_leg_end_spots_and_goals_that_prefer_them():
+    """Leg 1 (views 0-6) ends after its last drive at view 6; leg 2 (7-8) ends on its spot,
+    turned at from view 7. A goal image a little nearer view 3 than view 6 (a leg's end)
+    names view 3 by default and when view 6 is farther than `prefer_factor` × view 3's
+    distance, view 6 when it is within."""
+    move_from, actions = _exploration()
+    ends = np.asarray(viewmap.leg_end_spots(jnp.asarray(move_from), jnp.asarray(actions), 9))
+    assert set(np.flatnonzero(ends)) == {6, 7, 8}  # view 6 drove in; 7 and 8 are one spot (8 stood still)
+    rng = np.random.default_rng(6)
+    strips = rng.random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[3] + 0.1 * rng.standard_normal((24, 40)).astype(np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    window = jnp.asarray(strips[3][:, 8:32] + 0.05 * rng.standard_normal((24, 24)).astype(np.float32)).reshape(-1)
+    d = np.asarray(jnp.min(views.shifted_distances(window.reshape(24, 24), vm.strips, 8, vm.remove_mean), axis=1))
+    assert np.argmin(d) == 3 and d[6] < 3 * d[3] < np.min(np.delete(d, [3, 6]))
+    ratio = d[6] / d[3]
+    for factor, want in ((0.0, {3}), (0.99 * ratio, {3}), (1.01 * ratio, {6})):
+        got = repeat.goal_views(vm, window, accept=10.0, prefer=jnp.asarray(ends), prefer_factor=factor)
+        assert set(np.flatnonzero(np.asarray(got))) == want, factor

@@ -387,12 +387,20 @@ def link_offset(view_map: ViewMap, plan, first_move: Array, shift: Array) -> Arr
 
 
 def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: float = 1.0,
-               accept: float = 0.75, blur: float = 0.0) -> Array:
+               accept: float = 0.75, blur: float = 0.0, prefer: Array | None = None,
+               prefer_factor: float = 0.0) -> Array:
     """[N] bool: the stored views within `ratio` × the nearest aligned distance of a goal
     image's centre `window`; none when even the nearest is farther than `accept` × the map's
-    scale (the goal is off the map) or the window is not finite."""
+    scale (the goal is off the map) or the window is not finite. With `prefer` [N] bool and
+    `prefer_factor` > 0, the preferred views alone are searched when the nearest of them lies
+    within `prefer_factor` × the nearest view's distance."""
     size = view_map.strips.shape[1]
     window = viewmap.smooth(window.reshape(size, size), blur)
     d = jnp.min(views.shifted_distances(window, view_map.strips, max_shift, view_map.remove_mean), axis=1)
     best = jnp.min(d)
-    return jnp.all(jnp.isfinite(window)) & (best <= accept * view_map.scale) & (d <= ratio * best)
+    among = jnp.ones_like(d, bool)
+    if prefer is not None and prefer_factor > 0:
+        best_preferred = jnp.min(jnp.where(prefer, d, jnp.inf))
+        among = jnp.where(best_preferred <= prefer_factor * best, prefer, among)
+        best = jnp.min(jnp.where(among, d, jnp.inf))
+    return jnp.all(jnp.isfinite(window)) & (jnp.min(d) <= accept * view_map.scale) & among & (d <= ratio * best)

@@ -38,15 +38,18 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
     """[T, N] bool: each task's goal as views of the view map (module doc)."""
     r = config.repeat
 
-    def nearest(windows):  # [B, 576] -> [N] bool, the views nearest to any finite window
+    def nearest(windows, prefer=None):  # [B, 576] -> [N] bool, the views nearest to any finite window
         return jnp.any(jax.vmap(lambda w: repeat.goal_views(view_map, w, r.max_shift, ratio=r.goal_ratio,
-                                                            accept=r.goal_accept, blur=r.view_blur))(windows),
+                                                            accept=r.goal_accept, blur=r.view_blur, prefer=prefer,
+                                                            prefer_factor=r.goal_stops))(windows),
                        axis=0)
 
     place = tasks.place
     train = jax.vmap(lambda k: nearest(learned.trace.windows[k][None]))(tasks.index)
     if config.nav.goal_by == "image":
-        by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None]))(place)
+        trace = learned.trace
+        stops = viewmap.leg_end_spots(trace.move_from, trace.actions, trace.strips.shape[0]) if r.goal_stops else None
+        by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None], stops))(place)
     else:
         shown = jax.vmap(lambda i: nearest(tasks.shown[i]))(place)
         visited = tasks.named[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)

@@ -159,6 +159,17 @@ def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Arr
     return spot.astype(jnp.int32), total - total[spot]
 
 
+def leg_end_spots(move_from: Array, actions: Array, n: int) -> Array:
+    """[N] bool: the views of the spot where each leg's record ends (its last view and the
+    views turned or stood at there before it): where the guide stopped the robot and showed
+    it a place. The robot's own record: no pose enters it."""
+    reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
+    left = jnp.zeros(n, bool).at[move_from].set(True)
+    spot, _ = spot_headings(move_from, actions, reached)
+    last = ~left  # no recorded move leaves it: a leg's last view
+    return jnp.any((spot[:, None] == spot[None, :]) & last[None, :], axis=1)
+
+
 def action_turn(action: Array) -> Array:
     """The yaw (rad, counter-clockwise) a wheel command (L, R) [..., 2] held 0.5 s turns: a
     differential drive turns with its wheels' speed difference (`TURN_RAD_PER_UNIT`)."""
