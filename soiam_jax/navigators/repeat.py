@@ -179,6 +179,7 @@ class RepeatNavigator:
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
         posterior = carry.belief
         if self.belief is not None:  # the views the moves and images so far make likely, not this image alone
+            zone = goal_zone(vm, self.goal)
             posterior = beliefs.observe(self.belief, beliefs.predict(self.belief, vm, carry.belief, carry.action),
                                         dmin, vm.scale)
             likely = posterior >= self.belief_ratio * jnp.max(posterior)
@@ -223,7 +224,7 @@ class RepeatNavigator:
             unlikely = jnp.log(jnp.max(posterior) / jnp.maximum(posterior, 1e-30))
             start_cost = jnp.where(tracking | likely, 0.0, UNLIKELY_START + self.belief_cost * unlikely)
             # An unlikely start never at the goal itself: that would be an arrival the belief does not hold.
-            fallback = (unlikely <= jnp.log(1 / self.belief.floor)) & ~goal_zone(vm, self.goal)
+            fallback = (unlikely <= jnp.log(1 / self.belief.floor)) & ~zone
             candidates = jnp.where(tracking, candidates, likely | fallback)
         plan = graph.plan_multi(trusted, candidates, self.goal, start_cost)
         known = best <= self.recognise * vm.scale  # else no stored view is this place: the robot is off its map
@@ -262,7 +263,7 @@ class RepeatNavigator:
             jumped = believed_goal & ~tracking & ~expected_goal
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
         if self.belief is not None:  # arrive only where the belief is sure of the goal; else look around
-            unsure = jnp.sum(jnp.where(goal_zone(vm, self.goal), posterior, 0.0)) < self.belief_arrive
+            unsure = jnp.sum(jnp.where(zone, posterior, 0.0)) < self.belief_arrive
             at_goal_plan = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~(at_goal_plan & unsure))
         # A link is no move: the robot is already at the linked view, so it goes on from there.
