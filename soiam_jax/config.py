@@ -186,6 +186,8 @@ class RepeatConfig:
     goal_accept: float = 1.0  # a goal image is on the view map only within this × its scale of some view
     goal_ratio: float = 1.0  # a goal image names every view within this × its nearest view's distance
     goal_stops: float = 0.0  # > 0: a goal image names views where the guide's legs ended when one is within this × the nearest
+    goal_named: bool = False  # ... those views are the ones where the guide named a place (its legs' last images), not their spots
+    goal_spot: bool = False  # a goal also names the views its spot's recorded turns lead from: arrival at the place, facing any way
     failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)

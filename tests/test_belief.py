@@ -146,3 +146,38 @@ def test_leg_end_spots_and_goals_that_prefer_them():
     for factor, want in ((0.0, {3}), (0.99 * ratio, {3}), (1.01 * ratio, {6})):
         got = repeat.goal_views(vm, window, accept=10.0, prefer=jnp.asarray(ends), prefer_factor=factor)
         assert set(np.flatnonzero(np.asarray(got))) == want, factor
+
+
+def test_goal_images_that_prefer_the_named_views_and_name_their_spot():
+    """Through the repeat spec's goals: a goal image nearest view 3 (leg 1's turns 0-3)
+    names view 3 by default; with `goal_stops` and `goal_named` it names view 5, where the
+    guide named a place, when that lies within the factor (view 6, the leg's end, was not
+    named); with `goal_spot` also the views its spot's recorded turns lead from (4)."""
+    import types
+
+    from soiam_jax.config import Config
+    from soiam_jax.navigators import repeat_spec
+
+    move_from, actions = _exploration()
+    rng = np.random.default_rng(6)
+    strips = rng.random((9, 24, 40), dtype=np.float32)
+    strips[5] = strips[3] + 0.1 * rng.standard_normal((24, 40)).astype(np.float32)
+    window = strips[3][:, 8:32] + 0.05 * rng.standard_normal((24, 24)).astype(np.float32)
+    named = np.full(9, -1, np.int32)
+    named[5] = 0
+    trace = types.SimpleNamespace(strips=jnp.asarray(strips), move_from=jnp.asarray(move_from),
+                                  actions=jnp.asarray(actions), named=jnp.asarray(named),
+                                  windows=jnp.zeros((9, 576), jnp.float32))
+    base = Config()
+    vm = repeat_spec.view_map(base, trace)
+    tasks = types.SimpleNamespace(is_train=jnp.array([False]), index=jnp.array([0]), place=jnp.array([0]),
+                                  at_site=jnp.asarray(window.reshape(1, -1)), shown=None, named=None)
+
+    def goal(**repeat):
+        config = dataclasses.replace(base, repeat=dataclasses.replace(base.repeat, goal_accept=10.0, **repeat))
+        return set(np.flatnonzero(np.asarray(repeat_spec.goals(config, vm, types.SimpleNamespace(trace=trace), tasks)[0])))
+
+    assert goal() == {3}
+    assert goal(goal_stops=3.0, goal_named=True) == {5}
+    assert goal(goal_stops=3.0, goal_named=True, goal_spot=True) == {4, 5}
+    assert goal(goal_stops=1.0, goal_named=True) == {3}  # view 5 is farther than the factor allows

@@ -48,13 +48,20 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
     train = jax.vmap(lambda k: nearest(learned.trace.windows[k][None]))(tasks.index)
     if config.nav.goal_by == "image":
         trace = learned.trace
-        stops = viewmap.leg_end_spots(trace.move_from, trace.actions, trace.strips.shape[0]) if r.goal_stops else None
+        stops = None
+        if r.goal_stops and r.goal_named and trace.named is not None:  # where the guide named a place
+            stops = trace.named >= 0
+        elif r.goal_stops:
+            stops = viewmap.leg_end_spots(trace.move_from, trace.actions, trace.strips.shape[0])
         by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None], stops))(place)
     else:
         shown = jax.vmap(lambda i: nearest(tasks.shown[i]))(place)
         visited = tasks.named[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
         by_place = jnp.where(jnp.any(visited, axis=1, keepdims=True), visited, shown)
-    return jnp.where(tasks.is_train[:, None], train, by_place)
+    masks = jnp.where(tasks.is_train[:, None], train, by_place)
+    if r.goal_spot:  # the place, not the heading: the views the recorded turns on the goal's spot lead from
+        masks = jax.vmap(lambda g: repeat.goal_spot(view_map, g))(masks)
+    return masks
 
 
 def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator:
