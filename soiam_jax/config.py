@@ -207,17 +207,19 @@ class RepeatConfig:
     belief_ratio: float = 0.5  # ... the expected view is kept to while its belief is at least this × the likeliest one's
     belief_cost: float = 10.0  # ... a plan may start at a view e times less likely for this many moves more
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
+    belief_reach: float = 1.0  # ... a plan may start at an unlikely view (when no likely one leads on) while its belief is within belief_floor^this of the likeliest
     belief_drive_sigma: float = 0.2  # ... a recorded move is followed as far as its mean wheel speed is within this of the move made
     belief_turn_sigma: float = 0.2  # ... and its turn within this (rad)
     belief_unmodelled: float = 0.05  # ... weight of staying at a view whatever the move
     belief_floor: float = 1e-3  # ... share of the belief spread evenly over the views after each move
     belief_outlier: float = float("inf")  # ... an image matched worse than this × the map's scale says no more against a view
+    belief_random: float = 0.0  # ... the share of images that say nothing: one image weighs against a view at most 1/this times
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
-                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops"))
+                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

@@ -6,6 +6,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from soiam_jax import views
 from soiam_jax.navigators import belief, repeat, viewmap
@@ -67,6 +68,30 @@ def test_predict_and_observe_against_a_numpy_reference():
     mixed = (1 - model.floor) * prior / prior.sum() + model.floor / 9
     want = mixed * np.exp(-(distance - distance.min()) / (model.temperature * 2.0))
     np.testing.assert_allclose(got, want / want.sum(), rtol=1e-5)
+    robust = belief.BeliefModel(random=0.1)  # the uniform part of the likelihood
+    got = np.asarray(belief.observe(robust, jnp.asarray(prior), jnp.asarray(distance), jnp.float32(2.0)))
+    want = mixed * (np.exp(-(distance - distance.min()) / (robust.temperature * 2.0)) + 0.1)
+    np.testing.assert_allclose(got, want / want.sum(), rtol=1e-5)
+
+
+def test_a_robust_belief_keeps_a_likely_view_through_an_image_that_matches_another_better():
+    """All but 1e-4 of the belief at view 0; each image fits view 5 far better (2 × scale
+    closer). Without the uniform part one image moves the belief to 5; with `random` = 0.05
+    an image weighs at most 21 times against view 0, so the belief holds it through three
+    such images in a row and moves to 5 at the fourth."""
+    prior = jnp.full(9, 1e-4).at[0].set(1.0)
+    distance = jnp.full(9, 3.0).at[5].set(1.0)
+    plain = belief.observe(belief.BeliefModel(floor=0.0), prior, distance, jnp.float32(1.0))
+    assert int(jnp.argmax(plain)) == 5
+    robust = belief.BeliefModel(floor=0.0, random=0.05)
+    seen = prior
+    for k in range(1, 5):
+        seen = belief.observe(robust, seen, distance, jnp.float32(1.0))
+        ratio = 1e-4 * ((1.0 + 0.05) / (np.exp(-20.0) + 0.05)) ** k
+        assert float(seen[5] / seen[0]) == pytest.approx(ratio, rel=1e-3)
+        assert int(jnp.argmax(seen)) == (0 if k < 4 else 5)
+
+
 
 
 def test_the_belief_follows_the_recorded_drive_the_robot_made():
@@ -181,3 +206,26 @@ def test_goal_images_that_prefer_the_named_views_and_name_their_spot():
     assert goal(goal_stops=3.0, goal_named=True) == {5}
     assert goal(goal_stops=3.0, goal_named=True, goal_spot=True) == {4, 5}
     assert goal(goal_stops=1.0, goal_named=True) == {3}  # view 5 is farther than the factor allows
+
+
+
+def test_an_unlikely_view_starts_a_plan_within_belief_reach():
+    """All the belief at view 7, on leg 2, from which no recorded move leads to the goal (view
+    6, leg 1); the image is view 7's, so every view of leg 1 is about 20 e-folds less likely.
+    With the default reach (within floor^1, 6.9 e-folds) no view may start a plan and the
+    robot searches; with `belief_reach` 4 (27.6 e-folds) the plan starts on leg 1."""
+    move_from, actions = _exploration()
+    strips = np.random.default_rng(8).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[6].set(True)
+    at7 = jnp.zeros(9).at[7].set(1.0)
+    search = np.asarray(repeat.turn_action(jnp.float32(repeat.RepeatNavigator.search_turn)))
+    for reach, searching in ((1.0, True), (4.0, False)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, belief=belief.BeliefModel(),
+                                     min_correction=float("inf"), belief_reach=reach)
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), belief=at7, moves=jnp.int32(1))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[7]))
+        assert int(carry.outcome) == repeat.RUNNING
+        assert np.allclose(np.asarray(decision.action), search, atol=1e-6) == searching, reach
+        if not searching:
+            assert int(decision.believed) in range(6) and int(carry.expected) in range(1, 7)

@@ -34,6 +34,7 @@ class BeliefModel:
     unmodelled: float = 0.05  # motion: weight of staying at a view whatever the move (slip, a blocked wheel)
     floor: float = 1e-3  # a share of the belief spread evenly over all views after each move (recovery)
     outlier: float = float("inf")  # × scale: an image this far from a view says no more against it than this
+    random: float = 0.0  # the share of images that say nothing of where the robot is (slip, a close-up seen a few cm off)
 
 
 def uniform(n: int) -> Array:
@@ -73,10 +74,13 @@ def observe(model: BeliefModel, prior: Array, distance: Array, scale: Array) -> 
     is `distance` [N]: the prior, a `floor` of it spread evenly, times the image's likelihood.
     A view matched worse than `outlier` × scale counts as matched at that distance (a view the
     robot stands at but sees a few centimetres or degrees off is no less likely than an
-    unrelated one)."""
+    unrelated one). `random` adds a uniform part to the likelihood (the random measurements
+    of a sensor model, Probabilistic Robotics §6.3): an image that fits some view far better
+    than the one the robot is at weighs against the latter at most 1/`random` times, so the
+    record of the moves carries the belief through a few images that match nothing."""
     prior = prior / jnp.maximum(jnp.sum(prior), 1e-30)
     prior = (1 - model.floor) * prior + model.floor / prior.shape[0]
     distance = jnp.minimum(distance, model.outlier * scale)
-    likelihood = jnp.exp(-(distance - jnp.min(distance)) / (model.temperature * scale))
+    likelihood = jnp.exp(-(distance - jnp.min(distance)) / (model.temperature * scale)) + model.random
     posterior = prior * likelihood
     return posterior / jnp.maximum(jnp.sum(posterior), 1e-30)

@@ -146,6 +146,7 @@ class RepeatNavigator:
     belief_ratio: float = 0.5  # ... the robot keeps to the expected view while its belief is at least this × the likeliest one's
     belief_cost: float = 10.0  # ... a plan may start at a less likely view at this many moves per e-fold of belief
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
+    belief_reach: float = 1.0  # ... an unlikely view may start a plan while its belief is within floor^this of the likeliest
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -224,7 +225,7 @@ class RepeatNavigator:
             unlikely = jnp.log(jnp.max(posterior) / jnp.maximum(posterior, 1e-30))
             start_cost = jnp.where(tracking | likely, 0.0, UNLIKELY_START + self.belief_cost * unlikely)
             # An unlikely start never at the goal itself: that would be an arrival the belief does not hold.
-            fallback = (unlikely <= jnp.log(1 / self.belief.floor)) & ~zone
+            fallback = (unlikely <= self.belief_reach * jnp.log(1 / self.belief.floor)) & ~zone
             candidates = jnp.where(tracking, candidates, likely | fallback)
         plan = graph.plan_multi(trusted, candidates, self.goal, start_cost)
         known = best <= self.recognise * vm.scale  # else no stored view is this place: the robot is off its map
