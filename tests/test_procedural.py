@@ -177,6 +177,33 @@ def test_the_guides_routes_go_round_every_box_and_end_at_the_place(arenas, tmp_p
     np.testing.assert_array_equal(np.asarray(world.routes), np.repeat(np.asarray(world.sites)[:, None, :2], routes.WAYPOINTS, 1))
 
 
+def test_a_route_round_a_box_keeps_its_margin_not_just_the_robots_radius():
+    """A box stands between the start and the goal in an open room. The grid path keeps the
+    robot's radius and the first margin from it, and so does every straight segment of the
+    route pulled taut from it (within a grid cell): a repeat that drifts a few centimetres
+    sideways does not meet the box's corner. Segments cut within the smallest margin of the
+    corner before."""
+    from soiam_jax.world import routes
+
+    xml = """<mujoco><worldbody>
+      <geom type="plane" size="1 1 0.01" contype="1" conaffinity="1"/>
+      <geom type="box" pos="0 1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="0 -1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="-1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="0 0.1 0.05" size="0.1 0.3 0.05" contype="2" conaffinity="2"/>
+    </worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    start, goal = np.array([-0.5, 0.1]), np.array([0.5, 0.1])
+    route = routes.plan(model, start, goal[None])[0]
+    np.testing.assert_allclose(route[-1], goal, atol=1e-5)
+    points = np.concatenate([start[None], route])
+    t = np.linspace(0, 1, 200)[:, None]
+    gaps = [np.hypot(np.maximum(np.abs(p[:, 0]) - 0.1, 0), np.maximum(np.abs(p[:, 1] - 0.1) - 0.3, 0)).min()
+            for p in (a + t * (b - a) for a, b in zip(points[:-1], points[1:]))]
+    assert min(gaps) >= routes.ROBOT_RADIUS + routes.MARGINS[0] - 1.5 * routes.CELL, min(gaps)
+
+
 def test_the_tours_budgets_cover_the_guides_slowest_leg_and_grow_with_the_arena():
     """A leg ends when the guide is there: the tour's leg budget covers the slowest leg of
     the guide's own moves (`routes.leg_moves`, turn around and facing turn included), and a

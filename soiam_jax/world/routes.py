@@ -5,8 +5,10 @@ stubs and pillars a person goes around them. `plan(model, start, goals)` finds, 
 grid of the arena's floor, a shortest 8-neighbour path from `start` to each goal through
 cells clear of every wall and block (collision group 2) by the robot's radius and a margin
 (less margin where the room allows no more), and pulls it taut into at most `WAYPOINTS`
-straight segments (each clear of the boxes by the radius and the smallest margin) (the last waypoint is the goal; a goal in plain view is one segment,
-the guide of before). Ground truth, computed on the host when a world is loaded: for the
+straight segments, each clear of the boxes by the radius and the same margin: a robot that
+repeats the route drifts a few centimetres sideways, and a segment that grazes a block's
+corner leads it into the block (the last waypoint is the goal; a goal in plain view is one
+segment, the guide of before). Ground truth, computed on the host when a world is loaded: for the
 guide alone, never for a navigator.
 """
 
@@ -96,7 +98,7 @@ def plan(model: mujoco.MjModel, start, goals) -> np.ndarray:
         for p in [start] + [goals[g] for g in todo]:  # a route may begin and end closer to a wall
             free[cell(p)] = True
         dist = _distances(free, cell(start))
-        loose = (clear > ROBOT_RADIUS + MARGINS[-1]) | free  # a segment between path cells may pass closer
+        loose = (clear > ROBOT_RADIUS + margin) | free  # segments keep the path's margin (a repeat drifts sideways)
         for g in list(todo):
             if np.isfinite(dist[cell(goals[g])]):
                 path = _descend(dist, cell(goals[g]))[::-1]
