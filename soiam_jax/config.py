@@ -202,7 +202,6 @@ class RepeatConfig:
     arrive_entered: bool = False  # arrive only on a goal spot entered by a move the plan expected to end there, not by a jump
     approach: int = 0  # > 0: after this many recorded drives in a row met as expected, the last drive and turns to the goal are replayed unseen
     approach_drives: int = 1  # ... from where at most this many recorded drives are left to the goal
-    look_around: int = 0  # the first this many moves turn on the spot (search_turn each) before any plan is followed
     belief: bool = False  # a belief over the views filtered over moves and images (`navigators.belief`) picks the candidates
     belief_temperature: float = 0.1  # ... an image's likelihood at a view: exp(-(d - best) / (this × the map's scale))
     belief_ratio: float = 0.5  # ... the expected view is kept to while its belief is at least this × the likeliest one's
@@ -220,7 +219,7 @@ class RepeatConfig:
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
-                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach", "look_around"))
+                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

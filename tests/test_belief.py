@@ -229,23 +229,3 @@ def test_an_unlikely_view_starts_a_plan_within_belief_reach():
         assert np.allclose(np.asarray(decision.action), search, atol=1e-6) == searching, reach
         if not searching:
             assert int(decision.believed) in range(6) and int(carry.expected) in range(1, 7)
-
-
-def test_look_around_turns_first_then_follows_the_plan():
-    """With `look_around` 2 the first two moves turn on the spot by `search_turn`, expecting no
-    view, whatever the image (even the goal's: no arrival before looking); the third follows
-    the plan."""
-    move_from, actions = _exploration()
-    strips = np.random.default_rng(9).random((9, 24, 40), dtype=np.float32)
-    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
-    goal = jnp.zeros(9, bool).at[6].set(True)
-    nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, belief=belief.BeliefModel(),
-                                 min_correction=float("inf"), look_around=2)
-    search = np.asarray(repeat.turn_action(jnp.float32(nav.search_turn)))
-    carry = nav.init(jax.random.key(0))
-    for image in (strips[6], strips[6]):
-        carry, decision = nav.decide(carry, jnp.asarray(image))
-        assert int(carry.outcome) == repeat.RUNNING and int(carry.expected) == -1
-        np.testing.assert_allclose(np.asarray(decision.action), search, atol=1e-6)
-    carry, decision = nav.decide(carry, jnp.asarray(strips[4]))
-    np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)  # view 4's recorded move

@@ -45,9 +45,7 @@ Built from known pieces (docs/findings.md measures each):
   record): the expected view is also kept to while the belief holds it likely, a robot that
   lost it plans from the likely views (an unlikely view, never at the goal, only when no
   likely one leads there), and it arrives only where `belief_arrive` of the belief is on the
-  goal's views, else it looks around; `look_around` (k ≥ 1) makes the first k moves turns
-  on the spot (`search_turn` each), so that a robot started at any heading has its belief
-  gather k + 1 images of the spot it stands on before it follows a plan.
+  goal's views, else it looks around.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -113,7 +111,7 @@ class RepeatCarry:
     action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
 
 
-@pytree_dataclass(static=("max_moves", "max_shift", "blur", "look_around", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
+@pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
                           "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive"))
 class RepeatNavigator:
@@ -149,7 +147,6 @@ class RepeatNavigator:
     belief_cost: float = 10.0  # ... a plan may start at a less likely view at this many moves per e-fold of belief
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
     belief_reach: float = 1.0  # ... an unlikely view may start a plan while its belief is within floor^this of the likeliest
-    look_around: int = 0  # the first this many moves turn on the spot (`search_turn` each), the belief gathering views
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -298,14 +295,9 @@ class RepeatNavigator:
             turn = jnp.where(k % 2 == 1, 1.0, -1.0) * k * SWEEP_RAD  # to +a, -a, +2a, -2a, ... of where it began
             action = jnp.where(sweeping, turn_action(turn), action)
             swept = jnp.where(sweeping, k, jnp.where(tracking, 0, jnp.where(swept > 0, self.goal_sweep + 1, swept)))
-        looking = jnp.bool_(False)
-        if self.look_around > 0:  # a start at any heading: turn about first, so the belief sees more than one view
-            looking = running & (moves < self.look_around)
-            action = jnp.where(looking, turn_action(jnp.float32(self.search_turn)), action)
-            at_goal = at_goal & ~looking
         outcome = jnp.where(running & off_map, LOST, outcome)
         outcome = jnp.where(running & at_goal & ~off_map, REACHED, outcome)
-        searched = jnp.where(plan.reachable | sweeping | looking, 0, searched + 1)
+        searched = jnp.where(plan.reachable | sweeping, 0, searched + 1)
         hopeless = ~jnp.any(self.goal) | (searched * self.search_turn > 2 * jnp.pi + self.search_turn)
         outcome = jnp.where((outcome == RUNNING) & hopeless, jnp.where(known, NO_PATH, LOST), outcome)
         go = (outcome == RUNNING) & (moves < (self.max_moves if self.budget is None else self.budget))
@@ -314,7 +306,6 @@ class RepeatNavigator:
         sought_view = expected
         expected = jnp.where(go & plan.reachable, jnp.where(correct, here, nxt), -1)
         acted_at = jnp.where(go, here, acted_at)
-        expected = jnp.where(go & looking, -1, expected)
         expected = jnp.where(go & sweeping, sought_view, expected)  # still looking for it (a turn: no move failed)
         acted_at = jnp.where(go & sweeping, sought_view, acted_at)
         step = go.astype(jnp.int32)
