@@ -92,8 +92,6 @@ def test_a_robust_belief_keeps_a_likely_view_through_an_image_that_matches_anoth
         assert int(jnp.argmax(seen)) == (0 if k < 4 else 5)
 
 
-
-
 def test_the_belief_follows_the_recorded_drive_the_robot_made():
     """All the belief at view 3, whose recorded move drives to 4: after that drive nearly all
     of it is at 4; after a turn on the spot instead, view 3 keeps only the unmodelled share."""
@@ -206,7 +204,6 @@ def test_goal_images_that_prefer_the_named_views_and_name_their_spot():
     assert goal(goal_stops=3.0, goal_named=True) == {5}
     assert goal(goal_stops=3.0, goal_named=True, goal_spot=True) == {4, 5}
     assert goal(goal_stops=1.0, goal_named=True) == {3}  # view 5 is farther than the factor allows
-
 
 
 def test_an_unlikely_view_starts_a_plan_within_belief_reach():

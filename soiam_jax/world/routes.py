@@ -98,11 +98,10 @@ def plan(model: mujoco.MjModel, start, goals) -> np.ndarray:
         for p in [start] + [goals[g] for g in todo]:  # a route may begin and end closer to a wall
             free[cell(p)] = True
         dist = _distances(free, cell(start))
-        loose = (clear > ROBOT_RADIUS + margin) | free  # segments keep the path's margin (a repeat drifts sideways)
         for g in list(todo):
             if np.isfinite(dist[cell(goals[g])]):
                 path = _descend(dist, cell(goals[g]))[::-1]
-                routes[g] = _taut(path, xs, ys, loose, goals[g])
+                routes[g] = _taut(path, xs, ys, free, goals[g])  # segments keep the path's margin
                 todo.remove(g)
     return routes.astype(np.float32)
 
