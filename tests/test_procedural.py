@@ -142,6 +142,19 @@ def test_scene_names_load_a_splits_arena_from_the_cache_folder(tmp_path, monkeyp
             env.load_world(bad)
 
 
+def test_a_written_arena_loads_from_wherever_its_folder_is_moved(arenas, tmp_path):
+    """The folder holds everything its MJCF names (posters and the e-puck it includes), so a
+    cache folder written by another checkout, or moved, loads the same model."""
+    key = KEYS[0]
+    path = procedural.write(arenas[key], tmp_path / "a")
+    moved = tmp_path / "elsewhere" / "b"
+    moved.parent.mkdir()
+    path.parent.rename(moved)
+    model = mujoco.MjModel.from_xml_path(str(moved / "arena.xml"))
+    assert model.body("epuck").id > 0
+    assert '<include file="epuck.xml"/>' in (moved / "arena.xml").read_text()
+
+
 def test_make_arena_writes_the_scene_and_its_picture(tmp_path):
     out = tmp_path / "a"
     done = subprocess.run([sys.executable, str(ROOT / "scripts" / "make_arena.py"), "--index", "1", "--out", str(out),
@@ -230,3 +243,59 @@ def test_the_tours_budgets_cover_the_guides_slowest_leg_and_grow_with_the_arena(
     assert large.explore.moves == len(sizes[big].places) * large.explore.guide_leg_moves
     fixed = protocols.get("tour").config("full", ["explore.guide_leg_moves=20", "nav.moves=30"])
     assert (fixed.explore.guide_leg_moves, fixed.nav.moves) == (20, 30)  # what the user sets stays as set
+
+
+def test_a_route_that_needs_more_segments_than_it_may_hold_is_refused_not_cut(monkeypatch):
+    """A route cut to fewer segments would end in a straight line through what its path went
+    round: plan() refuses it (the box between start and goal needs two segments at least)."""
+    from soiam_jax.world import routes
+
+    xml = """<mujoco><worldbody>
+      <geom type="plane" size="1 1 0.01" contype="1" conaffinity="1"/>
+      <geom type="box" pos="0 1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="0 -1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="-1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+      <geom type="box" pos="0 0.1 0.05" size="0.1 0.3 0.05" contype="2" conaffinity="2"/>
+    </worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    start, goal = np.array([-0.5, 0.1]), np.array([0.5, 0.1])
+    assert routes.plan(model, start, goal[None]).shape == (1, routes.WAYPOINTS, 2)
+    monkeypatch.setattr(routes, "WAYPOINTS", 1)
+    with pytest.raises(ValueError, match="straight segments"):
+        routes.plan(model, start, goal[None])
+
+
+def test_the_guide_passes_every_waypoint_within_reach_at_once():
+    """Two waypoints a few centimetres apart (a route's corners round a box): standing within
+    reach of both, the guide heads for the one after them; it stops only at the place."""
+    from soiam_jax.world import policies
+
+    route = jnp.array([[0.0, 0.0], [0.02, 0.01], [0.5, 0.3], [1.0, 0.0]])
+    pose = jnp.array([0.01, 0.0, jnp.arctan2(0.3, 0.49)])
+    action, way, _ = policies.guide_move(pose, jnp.int32(0), jnp.bool_(True), jnp.float32(7.0), route, route[-1],
+                                         jnp.float32(0.0), jnp.bool_(False), 1.0, policies.GuideSettings())
+    assert int(way) == 2
+    assert float(action[0] + action[1]) > 1.0  # driving toward the third waypoint, not standing still
+
+
+def test_a_simulated_leg_is_no_faster_than_its_route_allows():
+    """`routes.leg_moves`, the budget's measure, against the kinematics: a leg takes at
+    least its turn around plus its route's length at one full-speed move per move. Train
+    arena 73's routes wind round several blocks (up to 12 segments); a leg that stopped at
+    its first corners would take 23 moves for routes of 1.2-1.5 m."""
+    from soiam_jax import protocols
+    from soiam_jax.world import policies, routes
+
+    config = protocols.get("tour").config("full", ["world.scene=procedural:train:73"])
+    world = env.load_world(config.world.scene)
+    move = env.MAX_WHEEL_SPEED * 0.02 * config.world.action_seconds
+    guide = policies.GuideSettings.of(config.explore)
+    start = np.asarray(world.spawn_poses[0][:2])
+    ways = np.asarray(world.routes)
+    legs = routes.leg_moves(ways, np.asarray(world.sites[:, 2]), start, guide, move)
+    around = 2 * np.pi / (policies.TURN_PER_MOVE * guide.spin)
+    lengths = np.asarray([routes.length(start, w) for w in ways])
+    assert lengths.max() > 1.0
+    assert np.all(legs >= around + lengths / move), (legs, around + lengths / move)
+    assert config.explore.guide_leg_moves > legs.max()

@@ -314,15 +314,17 @@ def mjcf(arena: Arena, poster_file=lambda key: f"poster_{key}.png", epuck: str |
 
 
 def write(arena: Arena, folder: str | os.PathLike) -> pathlib.Path:
-    """Write `arena.xml` and its posters (PNG) into `folder` (made if missing); returns the
-    MJCF's path. The folder is filled in a temporary sibling and renamed, so a reader
-    never sees half of it."""
+    """Write `arena.xml`, its posters (PNG) and a copy of the e-puck it includes into
+    `folder` (made if missing); returns the MJCF's path. The folder holds everything the
+    file names, so it loads wherever it is and whichever checkout wrote it. It is filled
+    in a temporary sibling and renamed, so a reader never sees half of it."""
     folder = pathlib.Path(folder)
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
     for key in {arena.wall_poster, *(b.poster for b in arena.blocks)}:
         (tmp / f"poster_{key}.png").write_bytes(textures.png(textures.poster(key)))
-    (tmp / "arena.xml").write_text(mjcf(arena))
+    shutil.copyfile(EPUCK, tmp / EPUCK.name)
+    (tmp / "arena.xml").write_text(mjcf(arena, epuck=EPUCK.name))
     try:
         os.replace(tmp, folder)
     except OSError:  # another process wrote it first (same key, same bytes): keep theirs
@@ -333,13 +335,13 @@ def write(arena: Arena, folder: str | os.PathLike) -> pathlib.Path:
 
 
 def _generator_hash() -> str:
-    """A short hash of the generator's code (this module, the posters, the split): a cached
-    arena written by other code is never read back."""
+    """A short hash of the generator's code (this module, the posters, the split) and of the
+    e-puck it includes: a cached arena written by other code is never read back."""
     import hashlib
 
     here = pathlib.Path(__file__).resolve().parent
     h = hashlib.sha256()
-    for path in (here / "procedural.py", here / "textures.py", here.parent / "splits.py"):
+    for path in (here / "procedural.py", here / "textures.py", here.parent / "splits.py", EPUCK):
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
 

@@ -4,8 +4,10 @@ Experiment 4's guide is a person who walks the robot to a place (Sec. 5.6); in a
 stubs and pillars a person goes around them. `plan(model, start, goals)` finds, on a 1 cm
 grid of the arena's floor, a shortest 8-neighbour path from `start` to each goal through
 cells clear of every wall and block (collision group 2) by the robot's radius and a margin
-(less margin where the room allows no more), and pulls it taut into at most `WAYPOINTS`
-straight segments, each clear of the boxes by the radius and the same margin: a robot that
+(less margin where the room allows no more; `SLACK` more where it allows, so that the path
+does not hug the margin's arcs round a corner), and pulls it taut into straight segments
+(at most `WAYPOINTS`; a route that needs more is refused, never cut), each clear of the
+boxes by the radius and the same margin: a robot that
 repeats the route drifts a few centimetres sideways, and a segment that grazes a block's
 corner leads it into the block (the last waypoint is the goal; a goal in plain view is one
 segment, the guide of before). Ground truth, computed on the host when a world is loaded: for the
@@ -19,10 +21,11 @@ import functools
 import mujoco
 import numpy as np
 
-WAYPOINTS = 6  # straight segments per route at most (padded with the goal)
+WAYPOINTS = 16  # straight segments per route at most (padded with the goal)
 CELL = 0.01  # m
 ROBOT_RADIUS = 0.037  # the e-puck's bumper (scenes/epuck.xml)
 MARGINS = (0.035, 0.02, 0.005)  # clearance beyond the radius, tried in turn until a goal is reachable
+SLACK = 0.015  # the grid path keeps this much more where it can: its chords then keep the margin over longer stretches
 
 
 def obstacles(model: mujoco.MjModel) -> np.ndarray:
@@ -91,19 +94,27 @@ def plan(model: mujoco.MjModel, start, goals) -> np.ndarray:
     cell = lambda p: (int(np.argmin(np.abs(xs - p[0]))), int(np.argmin(np.abs(ys - p[1]))))
     routes = np.repeat(goals[:, None, :], WAYPOINTS, axis=1)
     todo = list(range(len(goals)))
+    ends = [cell(p) for p in [start, *goals]]  # a route may begin and end closer to a wall
     for margin in MARGINS:
-        if not todo:
-            break
-        free = clear > ROBOT_RADIUS + margin
-        for p in [start] + [goals[g] for g in todo]:  # a route may begin and end closer to a wall
-            free[cell(p)] = True
-        dist = _distances(free, cell(start))
-        for g in list(todo):
-            if np.isfinite(dist[cell(goals[g])]):
-                path = _descend(dist, cell(goals[g]))[::-1]
-                routes[g] = _taut(path, xs, ys, free, goals[g])  # segments keep the path's margin
-                todo.remove(g)
+        free = _free(clear, ROBOT_RADIUS + margin, ends)
+        for slack in (SLACK, 0.0):  # a path this much wider than the margin pulls taut in fewer segments
+            if not todo:
+                break
+            dist = _distances(_free(clear, ROBOT_RADIUS + margin + slack, ends) & free, cell(start))
+            for g in list(todo):
+                if np.isfinite(dist[cell(goals[g])]):
+                    path = _descend(dist, cell(goals[g]))[::-1]
+                    routes[g] = _taut(path, xs, ys, free, goals[g])  # segments keep the margin
+                    todo.remove(g)
     return routes.astype(np.float32)
+
+
+def _free(clear: np.ndarray, clearance: float, ends) -> np.ndarray:
+    """[X, Y] bool: the cells `clearance` m or more from every box, and the cells `ends`."""
+    free = clear > clearance
+    for c in ends:
+        free[c] = True
+    return free
 
 
 def _descend(dist: np.ndarray, start: tuple[int, int]) -> list[tuple[int, int]]:
@@ -142,7 +153,10 @@ def _taut(path, xs, ys, free, goal) -> np.ndarray:
                 break
         corners.append(far)
         k = far
-    points = [(xs[path[c][0]], ys[path[c][1]]) for c in corners[:-1]][:WAYPOINTS - 1] + [tuple(goal)]
+    if len(corners) > WAYPOINTS:  # never cut: a cut route's last segment would cross what the path went round
+        raise ValueError(f"a route to {tuple(np.round(goal, 3))} needs {len(corners)} straight segments, more than "
+                         f"routes.WAYPOINTS = {WAYPOINTS}")
+    points = [(xs[path[c][0]], ys[path[c][1]]) for c in corners[:-1]] + [tuple(goal)]
     points += [tuple(goal)] * (WAYPOINTS - len(points))
     return np.asarray(points, float)
 
