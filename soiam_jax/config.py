@@ -188,6 +188,7 @@ class RepeatConfig:
     goal_stops: float = 0.0  # > 0: a goal image names views where the guide's legs ended when one is within this × the nearest
     goal_named: bool = False  # ... those views are the ones where the guide named a place (its legs' last images), not their spots
     goal_spot: bool = False  # a goal also names the views its spot's recorded turns lead from: arrival at the place, facing any way
+    goal_unique: float = 0.0  # > 0: a goal image names the nearest end of a guide's leg, and none when another leg's end lies within this × its distance
     failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
@@ -219,7 +220,8 @@ class RepeatConfig:
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
-                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach"))
+                                    "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach",
+                                    "goal_unique"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

@@ -171,6 +171,38 @@ def test_leg_end_spots_and_goals_that_prefer_them():
         assert set(np.flatnonzero(np.asarray(got))) == want, factor
 
 
+def test_a_goal_image_names_the_nearest_legs_end_only_when_no_other_legs_end_matches_nearly_as_well():
+    """Leg 1 ends at view 6, leg 2 at its spot 7-8. A goal image near view 3 (not a leg's end)
+    names view 6, the nearest end, when leg 2's end lies farther than `unique` × its distance;
+    none when within (the two ends look alike); none when the nearest end is beyond `accept`.
+    Distances from a plain NumPy reference of the aligned match."""
+    move_from, actions = _exploration()
+    rng = np.random.default_rng(9)
+    strips = rng.random((9, 24, 40), dtype=np.float32)
+    strips[6] = strips[3] + 0.1 * rng.standard_normal((24, 40)).astype(np.float32)
+    strips[7] = strips[3] + 0.13 * rng.standard_normal((24, 40)).astype(np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    window = strips[3][:, 8:32] + 0.05 * rng.standard_normal((24, 24)).astype(np.float32)
+
+    def reference(v):  # best over shifts of the window against strip v's columns
+        return min(np.linalg.norm(window - strips[v][:, 8 + s:32 + s]) for s in range(-8, 9))
+
+    d6, d7, d8 = reference(6), reference(7), reference(8)
+    assert min(d7, d8) > d6
+    ratio = min(d7, d8) / d6
+    leg = viewmap.legs(jnp.asarray(move_from), 9)
+    np.testing.assert_array_equal(np.asarray(leg), [0, 0, 0, 0, 0, 0, 0, 1, 1])
+    ends = viewmap.leg_end_spots(jnp.asarray(move_from), jnp.asarray(actions), 9)
+
+    def goal(unique, accept=10.0):
+        got = repeat.unique_goal_views(vm, jnp.asarray(window).reshape(-1), leg, ends, unique, accept=accept)
+        return set(np.flatnonzero(np.asarray(got)))
+
+    assert goal(0.99 * ratio) == {6}
+    assert goal(1.01 * ratio) == set()
+    assert goal(0.99 * ratio, accept=0.99 * d6 / float(vm.scale)) == set()
+
+
 def test_goal_images_that_prefer_the_named_views_and_name_their_spot():
     """Through the repeat spec's goals: a goal image nearest view 3 (leg 1's turns 0-3)
     names view 3 by default; with `goal_stops` and `goal_named` it names view 5, where the

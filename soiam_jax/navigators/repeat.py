@@ -396,9 +396,7 @@ def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: floa
     scale (the goal is off the map) or the window is not finite. With `prefer` [N] bool and
     `prefer_factor` > 0, the preferred views alone are searched when the nearest of them lies
     within `prefer_factor` × the nearest view's distance."""
-    size = view_map.strips.shape[1]
-    window = viewmap.smooth(window.reshape(size, size), blur)
-    d = jnp.min(views.shifted_distances(window, view_map.strips, max_shift, view_map.remove_mean), axis=1)
+    d = goal_distances(view_map, window, max_shift, blur)
     best = jnp.min(d)
     among = jnp.ones_like(d, bool)
     if prefer is not None and prefer_factor > 0:
@@ -406,3 +404,30 @@ def goal_views(view_map: ViewMap, window: Array, max_shift: int = 8, ratio: floa
         among = jnp.where(best_preferred <= prefer_factor * best, prefer, among)
         best = jnp.min(jnp.where(among, d, jnp.inf))
     return jnp.all(jnp.isfinite(window)) & (jnp.min(d) <= accept * view_map.scale) & among & (d <= ratio * best)
+
+
+def goal_distances(view_map: ViewMap, window: Array, max_shift: int = 8, blur: float = 0.0) -> Array:
+    """[N] a goal image's centre `window` against every stored view: the best aligned
+    distance over shifts of up to `max_shift` pixels, after the view map's smoothing."""
+    size = view_map.strips.shape[1]
+    window = viewmap.smooth(window.reshape(size, size), blur)
+    return jnp.min(views.shifted_distances(window, view_map.strips, max_shift, view_map.remove_mean), axis=1)
+
+
+def unique_goal_views(view_map: ViewMap, window: Array, leg: Array, ends: Array, unique: float,
+                      max_shift: int = 8, ratio: float = 1.0, accept: float = 0.75, blur: float = 0.0) -> Array:
+    """[N] bool: the views of the leg end nearest to a goal image's centre `window` (`ends`
+    [N] bool: the spots where the guide's legs ended; `leg` [N] int32: each view's leg)
+    within `ratio` × its distance. None (the goal is not told apart) when the end of another
+    leg lies within `unique` × that distance: two places that look alike from their sites,
+    where a guess would be a confident arrival at the wrong one. None, too, when even the
+    nearest end is farther than `accept` × the map's scale or the window is not finite."""
+    d = goal_distances(view_map, window, max_shift, blur)
+    n = d.shape[0]
+    per_leg = jax.ops.segment_min(jnp.where(ends, d, jnp.inf), leg, num_segments=n)
+    nearest = jnp.argmin(per_leg)
+    best = per_leg[nearest]
+    second = jnp.min(jnp.where(jnp.arange(n) == nearest, jnp.inf, per_leg))
+    told_apart = second > unique * best
+    return (jnp.all(jnp.isfinite(window)) & (best <= accept * view_map.scale) & told_apart
+            & ends & (leg == nearest) & (d <= ratio * best))

@@ -2,8 +2,10 @@
 
 It reads the exploration's own views (`viewmap.ViewMap`, built under `Config.repeat`, a
 `config.RepeatConfig`), not the memory. A goal image names its nearest views
-(`repeat.goal_views`); a word bound by visit the views where the guide named its place,
-else the views nearest to the views shown with it.
+(`repeat.goal_views`), or with `repeat.goal_unique` the nearest end of a guide's leg when
+no other leg's end matches nearly as well (`repeat.unique_goal_views`); a word bound by
+visit the views where the guide named its place, else the views nearest to the views
+shown with it.
 """
 
 from __future__ import annotations
@@ -54,6 +56,12 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
         elif r.goal_stops:
             stops = viewmap.leg_end_spots(trace.move_from, trace.actions, trace.strips.shape[0])
         by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None], stops))(place)
+        if r.goal_unique > 0:  # the nearest leg end, told apart from every other leg's
+            n = trace.strips.shape[0]
+            leg, ends = viewmap.legs(trace.move_from, n), viewmap.leg_end_spots(trace.move_from, trace.actions, n)
+            by_place = jax.vmap(lambda i: repeat.unique_goal_views(
+                view_map, tasks.at_site[i], leg, ends, r.goal_unique, r.max_shift, ratio=r.goal_ratio,
+                accept=r.goal_accept, blur=r.view_blur))(place)
     else:
         shown = jax.vmap(lambda i: nearest(tasks.shown[i]))(place)
         visited = tasks.named[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)

@@ -170,6 +170,13 @@ def leg_end_spots(move_from: Array, actions: Array, n: int) -> Array:
     return jnp.any((spot[:, None] == spot[None, :]) & last[None, :], axis=1)
 
 
+def legs(move_from: Array, n: int) -> Array:
+    """[N] int32 each view's leg: 0 for the first, one more at every view no recorded move
+    reaches (where the guide began again)."""
+    reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
+    return (jnp.cumsum(~reached) - 1).astype(jnp.int32)
+
+
 def action_turn(action: Array) -> Array:
     """The yaw (rad, counter-clockwise) a wheel command (L, R) [..., 2] held 0.5 s turns: a
     differential drive turns with its wheels' speed difference (`TURN_RAD_PER_UNIT`)."""
