@@ -236,6 +236,8 @@ def test_goal_images_that_prefer_the_named_views_and_name_their_spot():
     assert goal(goal_stops=3.0, goal_named=True) == {5}
     assert goal(goal_stops=3.0, goal_named=True, goal_spot=True) == {4, 5}
     assert goal(goal_stops=1.0, goal_named=True) == {3}  # view 5 is farther than the factor allows
+    # `goal_unique` through the spec: one view, at a leg's end (6, 7 or 8), from a trace that holds no pose at all.
+    assert len(goal(goal_unique=1e-6)) == 1 and goal(goal_unique=1e-6) <= {6, 7, 8}
 
 
 def test_an_unlikely_view_starts_a_plan_within_belief_reach():
