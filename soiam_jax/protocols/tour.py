@@ -6,10 +6,10 @@ applied to any arena) and ending when the robot stands at the place facing it (a
 32 moves a leg, fitted to the guide's slowest leg). The wheels slip by a relative 5 %.
 Then the robot starts within 5 cm of the spawn site facing anywhere and is sent to each
 place, the goal given by the image seen there (the nearest end of a leg, and no goal
-where another leg's end matches it nearly as well: two places that look alike); it keeps a belief over its views from move
-to move (`navigators.belief`) and declares arrival only at a goal view it reached as
-planned, on the goal's spot entered by a move the plan expected to end there, with the
-belief on the goal.
+where another leg's end matches it nearly as well: two places that look alike); it keeps
+a belief over its views from move to move (`navigators.belief`) and declares arrival only
+at a goal view it reached as planned, on the goal's spot entered by a move the plan
+expected to end there, with the belief on the goal.
 The paper's navigator on the same tour takes its best options (Exp 4's).
 """
 

@@ -131,10 +131,10 @@ def guide_move(pose: Array, way: Array, driven: Array, turned: Array, route: Arr
     """(action, waypoint index, driven): one move of the guide's leg (Sec. 5.6) along `route`
     [W, 2] to `target` (x, y), after `turned` rad of its turn around: turn once around first
     (the first spin move at `first_spin` of the speed), then head for waypoint `way` (the
-    first one on that is not within `WAYPOINT_REACH`) turning in the guide's direction only to face it
-    the first time, the shorter way once it has `driven` toward it, for waypoints before the
-    place, and within `NEAR_PLACE` of it (a wheel slip made it miss), and on arriving face
-    the place's `heading` (with `face_place`); zero once it is there."""
+    first one on that is not within `WAYPOINT_REACH`) turning in the guide's direction only
+    to face it the first time, the shorter way once it has `driven` toward it, for waypoints
+    before the place, and within `NEAR_PLACE` of it (a wheel slip made it miss), and on
+    arriving face the place's `heading` (with `face_place`); zero once it is there."""
     # Past every waypoint within reach at once: stopping at one a few centimetres past the last would end the leg.
     index = jnp.arange(route.shape[0])
     ahead = (index >= way) & ((jnp.linalg.norm(route - pose[:2], axis=1) >= WAYPOINT_REACH) | (index == route.shape[0] - 1))
