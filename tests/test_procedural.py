@@ -21,6 +21,15 @@ from soiam_jax.world import env, procedural, textures
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 KEYS = [splits.TRAIN.arena_key(i) for i in range(20)] + [splits.TEST.arena_key(i) for i in range(20)]
 
+ROOM_WITH_A_BOX = """<mujoco><worldbody>
+  <geom type="plane" size="1 1 0.01" contype="1" conaffinity="1"/>
+  <geom type="box" pos="0 1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+  <geom type="box" pos="0 -1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
+  <geom type="box" pos="1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+  <geom type="box" pos="-1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
+  <geom type="box" pos="0 0.1 0.05" size="0.1 0.3 0.05" contype="2" conaffinity="2"/>
+</worldbody></mujoco>"""  # a 2 m room, a 0.2 m x 0.6 m box at its centre
+
 
 @pytest.fixture(scope="module")
 def arenas():
@@ -198,15 +207,7 @@ def test_a_route_round_a_box_keeps_its_margin_not_just_the_robots_radius():
     corner before."""
     from soiam_jax.world import routes
 
-    xml = """<mujoco><worldbody>
-      <geom type="plane" size="1 1 0.01" contype="1" conaffinity="1"/>
-      <geom type="box" pos="0 1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="0 -1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="-1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="0 0.1 0.05" size="0.1 0.3 0.05" contype="2" conaffinity="2"/>
-    </worldbody></mujoco>"""
-    model = mujoco.MjModel.from_xml_string(xml)
+    model = mujoco.MjModel.from_xml_string(ROOM_WITH_A_BOX)
     start, goal = np.array([-0.5, 0.1]), np.array([0.5, 0.1])
     route = routes.plan(model, start, goal[None])[0]
     np.testing.assert_allclose(route[-1], goal, atol=1e-5)
@@ -250,15 +251,7 @@ def test_a_route_that_needs_more_segments_than_it_may_hold_is_refused_not_cut(mo
     round: plan() refuses it (the box between start and goal needs two segments at least)."""
     from soiam_jax.world import routes
 
-    xml = """<mujoco><worldbody>
-      <geom type="plane" size="1 1 0.01" contype="1" conaffinity="1"/>
-      <geom type="box" pos="0 1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="0 -1.01 0.05" size="1 0.01 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="-1.01 0 0.05" size="0.01 1 0.05" contype="2" conaffinity="2"/>
-      <geom type="box" pos="0 0.1 0.05" size="0.1 0.3 0.05" contype="2" conaffinity="2"/>
-    </worldbody></mujoco>"""
-    model = mujoco.MjModel.from_xml_string(xml)
+    model = mujoco.MjModel.from_xml_string(ROOM_WITH_A_BOX)
     start, goal = np.array([-0.5, 0.1]), np.array([0.5, 0.1])
     assert routes.plan(model, start, goal[None]).shape == (1, routes.WAYPOINTS, 2)
     monkeypatch.setattr(routes, "WAYPOINTS", 1)
