@@ -50,18 +50,19 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
     train = jax.vmap(lambda k: nearest(learned.trace.windows[k][None]))(tasks.index)
     if config.nav.goal_by == "image":
         trace = learned.trace
-        stops = None
-        if r.goal_stops and r.goal_named and trace.named is not None:  # where the guide named a place
-            stops = trace.named >= 0
-        elif r.goal_stops:
-            stops = viewmap.leg_end_spots(trace.move_from, trace.actions, trace.strips.shape[0])
-        by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None], stops))(place)
+        n = trace.strips.shape[0]
         if r.goal_unique > 0:  # the nearest leg end, told apart from every other leg's
-            n = trace.strips.shape[0]
             leg, ends = viewmap.legs(trace.move_from, n), viewmap.leg_end_spots(trace.move_from, trace.actions, n)
             by_place = jax.vmap(lambda i: repeat.unique_goal_views(
                 view_map, tasks.at_site[i], leg, ends, r.goal_unique, r.max_shift, ratio=r.goal_ratio,
                 accept=r.goal_accept, blur=r.view_blur))(place)
+        else:
+            stops = None
+            if r.goal_stops and r.goal_named and trace.named is not None:  # where the guide named a place
+                stops = trace.named >= 0
+            elif r.goal_stops:
+                stops = viewmap.leg_end_spots(trace.move_from, trace.actions, n)
+            by_place = jax.vmap(lambda i: nearest(tasks.at_site[i][None], stops))(place)
     else:
         shown = jax.vmap(lambda i: nearest(tasks.shown[i]))(place)
         visited = tasks.named[place] if config.nav.word_binding == "visit" else jnp.zeros_like(shown)
