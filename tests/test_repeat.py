@@ -444,3 +444,84 @@ def test_approach_replays_the_last_drive_and_turns_unseen_after_drives_met_in_a_
             assert int(carry.expected) == 6
         carry, _ = nav.decide(carry, jnp.asarray(strips[7]))  # nor view 6
         assert (int(carry.outcome) == repeat.REACHED) == arrives, (approach, streak)
+
+
+def _spin_views(rng_or_coeffs, start_heading, turns=13, step=0.48):
+    """A spin on the spot: the strips [turns + 1, 24, 40] an eye sees turning by `step` rad a
+    move from `start_heading`, in a room whose panorama is a smooth periodic signal of the
+    bearing (`coeffs` [24, K, 2]: each row's cosine and sine weights)."""
+    coeffs = rng_or_coeffs
+    k = np.arange(1, coeffs.shape[1] + 1)
+    cols = (40 / 2 - 0.5 - np.arange(40)) * viewmap.views.RAD_PER_PX  # bearing of each column off the axis
+    headings = start_heading + step * np.arange(turns + 1)
+    bearing = headings[:, None] + cols[None, :]  # [views, 40]
+    phase = k[None, None, :] * bearing[:, :, None]
+    rows = np.einsum("vck,rk->vrc", np.cos(phase), coeffs[..., 0]) + np.einsum("vck,rk->vrc", np.sin(phase), coeffs[..., 1])
+    return rows.astype(np.float32)
+
+
+def test_legs_that_start_at_one_place_facing_anywhere_join_at_the_heading_their_images_align():
+    """Three legs turn once round on the spot: leg 1 where leg 0 did, started 1.0 rad further
+    left; leg 2 in another room. With `join_starts`, leg 1's spin joins leg 0's by turns of
+    the true heading difference; leg 2 aligns with nothing and stays apart."""
+    rng = np.random.default_rng(3)
+    room, other = rng.normal(size=(24, 12, 2)), rng.normal(size=(24, 12, 2))
+    step, turns = 0.48, 13
+    strips = np.concatenate([_spin_views(room, 0.0), _spin_views(room, 1.0), _spin_views(other, 0.3)])
+    n = strips.shape[0]
+    move_from = np.concatenate([np.arange(turns) + leg * (turns + 1) for leg in range(3)])
+    u = step / viewmap.TURN_RAD_PER_UNIT
+    actions = np.tile(np.array([[-u, u]], np.float32), (len(move_from), 1))
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True,
+                       join_starts=True)
+    apart = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+    leg = np.repeat(np.arange(3), turns + 1)
+    true_heading = np.concatenate([step * np.arange(turns + 1), 1.0 + step * np.arange(turns + 1),
+                                   0.3 + step * np.arange(turns + 1)])
+    cost, action = np.asarray(vm.the_map.cost), np.asarray(vm.the_map.action)
+    assert not np.isfinite(np.asarray(apart.the_map.cost)[leg == 0][:, leg == 1]).any()
+    joined = 0
+    for i in np.where(leg == 0)[0]:
+        for j in np.where(leg == 1)[0]:
+            turn = np.angle(np.exp(1j * (true_heading[j] - true_heading[i])))
+            if np.isfinite(cost[i, j]):
+                joined += 1
+                got = viewmap.action_turn(jnp.asarray(action[i, j]))
+                assert abs(float(got) - turn) < 0.05, (i, j, float(got), turn)
+    assert joined >= 2 * turns  # every view of leg 0 meets leg 1's views within SPIN_MAX
+    assert not np.isfinite(cost[leg == 2][:, leg != 2]).any() and not np.isfinite(cost[leg != 2][:, leg == 2]).any()
+    assert n == 3 * (turns + 1)
+
+
+def test_the_turns_between_legs_start_spins_are_taken_only_before_the_first_drive():
+    """Two legs turn once round at one place (leg 1 started 1.0 rad further left), then each
+    drives to its own place. A robot at leg 0's start view 3 plans to leg 1's place across
+    the start spins' join; one that has driven already (`departed`) has no path there: a
+    robot lost elsewhere that believes it is at the start is not kept turning on it."""
+    rng = np.random.default_rng(4)
+    room = rng.normal(size=(24, 12, 2))
+    step, turns = 0.48, 13
+    places = rng.normal(size=(2, 24, 40)).astype(np.float32)
+    strips = np.concatenate([_spin_views(room, 0.0), places[:1], _spin_views(room, 1.0), places[1:]])
+    n = strips.shape[0]
+    per_leg = turns + 2
+    move_from = np.concatenate([np.arange(turns + 1) + leg * per_leg for leg in range(2)])
+    u = step / viewmap.TURN_RAD_PER_UNIT
+    actions = np.tile(np.array([[-u, u]], np.float32), (len(move_from), 1))
+    actions[[turns, 2 * turns + 1]] = [1.0, 1.0]  # each leg's last move drives to its place
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True,
+                       join_starts=True)
+    goal = jnp.zeros(n, bool).at[n - 1].set(True)
+    nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=20)
+    for departed, reachable in ((False, True), (True, False)):
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), departed=jnp.bool_(departed))
+        carry, decision = nav.decide(carry, jnp.asarray(strips[3]))
+        plan = carry.first_plan
+        assert bool(plan.reachable) == reachable, departed
+        if reachable:  # from view 3 across the join into leg 1, and down its drive
+            nodes = np.asarray(plan.nodes)[:int(plan.num_nodes)]
+            assert nodes[0] == 3 and nodes[-1] == n - 1 and (nodes[1:-1] >= per_leg).all()
+    to_place_0 = repeat.RepeatNavigator(view_map=vm, goal=jnp.zeros(n, bool).at[turns + 1].set(True), max_moves=20)
+    carry = to_place_0.init(jax.random.key(0))
+    carry, decision = to_place_0.decide(carry, jnp.asarray(strips[turns]))  # its recorded move drives there
+    assert bool(repeat.is_drive(decision.action)) and bool(carry.departed)

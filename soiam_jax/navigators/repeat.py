@@ -109,6 +109,7 @@ class RepeatCarry:
     approaching: Array  # bool on the final approach: the plan's recorded moves are kept to, seen or not
     belief: Array  # [N] float32 the filtered belief over the views (`belief`; uniform while it is off)
     action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
+    departed: Array  # bool a drive was made: the turns between legs' start spins (`ViewMap.start_turns`) are closed
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
@@ -158,7 +159,7 @@ class RepeatNavigator:
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
                            backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False),
                            streak=jnp.int32(0), approaching=jnp.bool_(False), belief=beliefs.uniform(n),
-                           action=jnp.zeros(2, jnp.float32))
+                           action=jnp.zeros(2, jnp.float32), departed=jnp.bool_(False))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -220,6 +221,10 @@ class RepeatNavigator:
             elsewhere = candidates & ~self.goal
             candidates = jnp.where(jnp.any(elsewhere), elsewhere, candidates)
         trusted = distrusted(vm.the_map, failed, self.failure_penalty)
+        if vm.start_turns is not None:  # the legs' start spins join only before the first drive
+            # A robot that lost its route re-localizes onto the start's look-alikes more often than
+            # it stands there: a hub of every leg's headings would keep it turning on the wrong spot.
+            trusted = dataclasses.replace(trusted, cost=jnp.where(carry.departed & vm.start_turns, jnp.inf, trusted.cost))
         start_cost = None
         if self.belief is not None:  # not tracking: start from a likely view, an unlikely one only when no likely one leads on
             unlikely = jnp.log(jnp.max(posterior) / jnp.maximum(posterior, 1e-30))
@@ -321,7 +326,8 @@ class RepeatNavigator:
                                     entered=jnp.where(go, entered, carry.entered),
                                     streak=jnp.where(go, streak, carry.streak),
                                     approaching=jnp.where(go, approaching, carry.approaching),
-                                    belief=jnp.where(go, posterior, carry.belief), action=action)
+                                    belief=jnp.where(go, posterior, carry.belief), action=action,
+                                    departed=carry.departed | (go & is_drive(action)))
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:

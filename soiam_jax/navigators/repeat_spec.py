@@ -33,7 +33,8 @@ def view_map(config, trace) -> viewmap.ViewMap:
     r = config.repeat
     return viewmap.build(trace.strips, trace.move_from, trace.actions, links=r.links, max_shift=r.max_shift,
                          blur=r.view_blur, reverse=r.reverse, remove_mean=r.remove_mean,
-                         link_turns=r.link_turns, spots=r.spots, docked=config.docked)
+                         link_turns=r.link_turns, spots=r.spots, docked=config.docked,
+                         join_starts=r.join_starts)
 
 
 def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> Array:

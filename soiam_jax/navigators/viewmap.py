@@ -41,6 +41,7 @@ class ViewMap:
     ambiguous: Array | None = None  # [N] bool views that match another view of their spot at another heading
     heading: Array | None = None  # [N] each view's heading from its leg's first view, by the recorded turns (odometry)
     leg_moves: Array | None = None  # int32 the longest leg's recorded moves (`base.recorded_leg_moves`)
+    start_turns: Array | None = None  # [N, N] bool the turns between different legs' start spins (`join_starts`)
 
 
 def smooth(strips: Array, blur: float) -> Array:
@@ -63,7 +64,7 @@ def aligned_distances(strips: Array, max_shift: int = 8, remove_mean: bool = Fal
 def build(strips: Array, move_from: Array, actions: Array, links: bool = False, link_factor: float = 0.35,
           link_cost: float = 1.0, max_shift: int = 8, blur: float = 0.0, reverse: bool = False,
           reverse_cost: float = 1.5, remove_mean: bool = False, link_turns: bool = False,
-          spots: bool = False, docked: bool = False) -> ViewMap:
+          spots: bool = False, docked: bool = False, join_starts: bool = False) -> ViewMap:
     """The view map of an exploration: `strips` [N, size, W] of its images in order, and
     its moves, image `move_from[t]` -> `move_from[t] + 1` by `actions[t]` [T, 2]. Views that
     no move reaches start a leg; a move whose action is zero (the robot stood still) is a
@@ -83,7 +84,12 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     under a config is `repeat_spec.view_map(config, trace)`.
     With `docked`, every leg began at one pose (the dock): the views of all legs' first turns
     on the spot are one spot, their headings relative to the dock's, so legs and phases join
-    there by odometry even where their images look alike at another heading."""
+    there by odometry even where their images look alike at another heading. With
+    `join_starts`, every leg began at one place facing anywhere (the guide's start): the legs'
+    first spots are one spot too, each leg's headings turned by the offset at which its first
+    spin's images align with the first leg's (`start_offsets`); a leg whose spin aligns with
+    too few views stays apart. The turns between legs' start spins are kept apart too
+    (`start_turns`): the repeat navigator takes them only before its first drive."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
@@ -109,6 +115,10 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     home = spot == leg_start
     if docked:  # the legs' first spots are one: the dock, every heading measured from the dock's
         spot = jnp.where(home, 0, spot)
+    elif join_starts:  # one place, headings unknown between legs: align each leg's spin by image
+        offset, aligned = start_offsets(dist, shift, home, leg, heading, link_factor * scale)
+        heading = heading + offset[leg]
+        spot = jnp.where(home & aligned[leg], 0, spot)
     same_spot = (spot[:, None] == spot[None, :]) & ~jnp.eye(n, dtype=bool)
     turn = jnp.angle(jnp.exp(1j * (heading[None, :] - heading[:, None])))  # [i, j]: view j's heading minus i's
     misfit = jnp.abs(jnp.angle(jnp.exp(1j * (turn - views.heading_offset(shift)))))
@@ -136,12 +146,47 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
         cost = jnp.where(tiny, STILL_COST, jnp.where(spin, 1.0, cost))
     else:
         spin = tiny = jnp.zeros((n, n), bool)
+    start_turns = None
+    if join_starts and not docked:
+        start_turns = spin & home[:, None] & home[None, :] & (leg[:, None] != leg[None, :])
     driven = moves | backs | (spin & ~tiny)
     the_map = graph.Map(cost=cost.astype(jnp.float32), assoc_index=jnp.where(driven, 0, -1).astype(jnp.int32),
                         support=driven.astype(jnp.int32), action=action, places=jnp.ones(n, bool))
     return ViewMap(strips=strips, the_map=the_map, shift=shift, scale=scale, remove_mean=remove_mean, home=home,
                    ambiguous=ambiguous, heading=leg_headings(move_from, actions, reached),
-                   leg_moves=recorded_leg_moves(move_from, actions, n))
+                   leg_moves=recorded_leg_moves(move_from, actions, n), start_turns=start_turns)
+
+
+START_BINS = 32  # the heading offsets between two legs' spins are voted for in bins this fine
+START_VOTES = 3  # a leg joins the first leg's start only where this many view pairs agree on its offset
+
+
+def start_offsets(dist: Array, shift: Array, home: Array, leg: Array, heading: Array,
+                  match: Array) -> tuple[Array, Array]:
+    """([N] offset, [N] bool aligned) indexed by leg: the heading to add to each leg's
+    recorded headings to express them in the first leg's frame, from its start spin's
+    images. Every pair of start views (i of the first leg, j of another) that match
+    (`dist` below `match`) votes for the offset heading[i] + their measured turn −
+    heading[j]; the fullest bin wins and its votes are averaged on the circle. A leg with
+    fewer than `START_VOTES` agreeing pairs is not aligned (offset 0)."""
+    n = dist.shape[0]
+    pair = home[:, None] & home[None, :] & (leg[:, None] == 0) & (leg[None, :] > 0) & (dist < match)
+    theta = heading[:, None] + views.heading_offset(shift) - heading[None, :]
+    theta = jnp.angle(jnp.exp(1j * theta))
+    width = 2 * jnp.pi / START_BINS
+    bins = jnp.floor((theta + jnp.pi) / width).astype(jnp.int32) % START_BINS
+    key = jnp.broadcast_to(leg[None, :], (n, n)) * START_BINS + bins
+    votes = jax.ops.segment_sum(pair.astype(jnp.float32).ravel(), key.ravel(), num_segments=n * START_BINS)
+    votes = votes.reshape(n, START_BINS)
+    near = votes + 0.5 * (jnp.roll(votes, 1, axis=1) + jnp.roll(votes, -1, axis=1))  # a bin and half its neighbours
+    centre = (jnp.argmax(near, axis=1) + 0.5) * width - jnp.pi  # [legs]
+    agree = pair & (jnp.abs(jnp.angle(jnp.exp(1j * (theta - centre[leg][None, :])))) <= width)
+    unit = jax.ops.segment_sum(jnp.where(agree, jnp.exp(1j * theta), 0).ravel(),
+                               jnp.broadcast_to(leg[None, :], (n, n)).ravel(), num_segments=n)
+    count = jax.ops.segment_sum(agree.astype(jnp.int32).ravel(), jnp.broadcast_to(leg[None, :], (n, n)).ravel(),
+                                num_segments=n)
+    aligned = (count >= START_VOTES) | (jnp.arange(n) == 0)
+    return jnp.where(aligned, jnp.angle(unit), 0.0).astype(jnp.float32), aligned
 
 
 def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Array, Array]:
