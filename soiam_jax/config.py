@@ -192,7 +192,7 @@ class RepeatConfig:
     failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
-    join_starts: bool = False  # (guided, with spots) every leg began at the spawn: its first spots are one, aligned by image
+    join_starts: bool = False  # (guided, with spots, no dock) every leg began at the spawn: its first spots are one, aligned by image
     distinctive: bool = False  # relocalize only on views with no twin at another heading of their spot
     sure_arrival: bool = False  # arrive only when no view outside the goal explains the image as well
     sequence: bool = False  # re-localize on views one edge from the last candidates while one of them matches
@@ -316,9 +316,11 @@ class Config:
         if self.nav.navigator not in registry.names():
             raise ValueError(f"nav.navigator must be a registered navigator ({', '.join(registry.names())}), "
                              f"got {self.nav.navigator!r}")
-        if self.repeat.join_starts and not (self.explore.policy == "guide" and self.repeat.spots):
-            raise ValueError("repeat.join_starts joins the spots where the guide's legs began: it needs "
-                             "explore.policy='guide' and repeat.spots=True")
+        if self.repeat.join_starts and not (self.explore.policy == "guide" and self.repeat.spots) or (
+                self.repeat.join_starts and self.docked):
+            raise ValueError("repeat.join_starts joins the spots where the guide's legs began facing anywhere: it "
+                             "needs explore.policy='guide' and repeat.spots=True, and no explore.guide_dock (a dock "
+                             "joins them already)")
         if self.repeat.heading_gate > 0 and not self.docked:
             raise ValueError("repeat.heading_gate needs legs that share one frame of headings: the guide with "
                              "explore.guide_dock=True (otherwise each leg's headings start at a random heading)")

@@ -34,7 +34,7 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     new = {"nav.navigator", "explore.guide_face_place", "explore.guide_dock", "explore.guide_leg_fit",
            "nav.moves_fit", "eval.spawn_jitter", "repeat.goal_sweep", "repeat.arrive_entered",
            "repeat.approach", "repeat.approach_drives", "repeat.goal_stops", "repeat.goal_spot", "repeat.goal_named",
-           "repeat.goal_unique"}  # fields no earlier version had under another name
+           "repeat.goal_unique", "repeat.join_starts"}  # fields no earlier version had under another name
     new |= {f"repeat.{f.name}" for f in dataclasses.fields(GROUPS["repeat"]) if f.name.startswith("belief")}
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])
@@ -93,6 +93,16 @@ def test_protocols_declare_the_papers_experiments():
         protocols.get("exp9")
     with pytest.raises(ValueError, match="unknown config field 'nav.speed'"):
         protocols.Protocol(name="x", title="x", section="x", settings={"nav.speed": 2})
+
+
+def test_joined_starts_need_the_guides_legs_and_their_spots_and_no_dock():
+    """The legs' start spins are joined only where a guide began every leg at one place
+    facing anywhere; a dock already joins them in its own frame."""
+    tour = protocols.get("tour").config("full")
+    assert tour.replace({"repeat.join_starts": True}).repeat.join_starts
+    for bad in ({"explore.policy": "random"}, {"repeat.spots": False}, {"explore.guide_dock": True}):
+        with pytest.raises(ValueError, match="repeat.join_starts"):
+            tour.replace({"repeat.join_starts": True, **bad})
 
 
 def test_the_heading_gate_needs_a_docked_exploration():

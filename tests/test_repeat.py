@@ -446,11 +446,10 @@ def test_approach_replays_the_last_drive_and_turns_unseen_after_drives_met_in_a_
         assert (int(carry.outcome) == repeat.REACHED) == arrives, (approach, streak)
 
 
-def _spin_views(rng_or_coeffs, start_heading, turns=13, step=0.48):
+def _spin_views(coeffs, start_heading, turns=13, step=0.48):
     """A spin on the spot: the strips [turns + 1, 24, 40] an eye sees turning by `step` rad a
     move from `start_heading`, in a room whose panorama is a smooth periodic signal of the
     bearing (`coeffs` [24, K, 2]: each row's cosine and sine weights)."""
-    coeffs = rng_or_coeffs
     k = np.arange(1, coeffs.shape[1] + 1)
     cols = (40 / 2 - 0.5 - np.arange(40)) * viewmap.views.RAD_PER_PX  # bearing of each column off the axis
     headings = start_heading + step * np.arange(turns + 1)
@@ -468,7 +467,6 @@ def test_legs_that_start_at_one_place_facing_anywhere_join_at_the_heading_their_
     room, other = rng.normal(size=(24, 12, 2)), rng.normal(size=(24, 12, 2))
     step, turns = 0.48, 13
     strips = np.concatenate([_spin_views(room, 0.0), _spin_views(room, 1.0), _spin_views(other, 0.3)])
-    n = strips.shape[0]
     move_from = np.concatenate([np.arange(turns) + leg * (turns + 1) for leg in range(3)])
     u = step / viewmap.TURN_RAD_PER_UNIT
     actions = np.tile(np.array([[-u, u]], np.float32), (len(move_from), 1))
@@ -480,17 +478,14 @@ def test_legs_that_start_at_one_place_facing_anywhere_join_at_the_heading_their_
                                    0.3 + step * np.arange(turns + 1)])
     cost, action = np.asarray(vm.the_map.cost), np.asarray(vm.the_map.action)
     assert not np.isfinite(np.asarray(apart.the_map.cost)[leg == 0][:, leg == 1]).any()
-    joined = 0
     for i in np.where(leg == 0)[0]:
+        assert np.isfinite(cost[i, leg == 1]).any(), i  # every view of leg 0 meets leg 1's within SPIN_MAX
         for j in np.where(leg == 1)[0]:
             turn = np.angle(np.exp(1j * (true_heading[j] - true_heading[i])))
             if np.isfinite(cost[i, j]):
-                joined += 1
                 got = viewmap.action_turn(jnp.asarray(action[i, j]))
                 assert abs(float(got) - turn) < 0.05, (i, j, float(got), turn)
-    assert joined >= 2 * turns  # every view of leg 0 meets leg 1's views within SPIN_MAX
     assert not np.isfinite(cost[leg == 2][:, leg != 2]).any() and not np.isfinite(cost[leg != 2][:, leg == 2]).any()
-    assert n == 3 * (turns + 1)
 
 
 def test_the_turns_between_legs_start_spins_are_taken_only_before_the_first_drive():
@@ -521,6 +516,7 @@ def test_the_turns_between_legs_start_spins_are_taken_only_before_the_first_driv
         if reachable:  # from view 3 across the join into leg 1, and down its drive
             nodes = np.asarray(plan.nodes)[:int(plan.num_nodes)]
             assert nodes[0] == 3 and nodes[-1] == n - 1 and (nodes[1:-1] >= per_leg).all()
+            assert not bool(repeat.is_drive(decision.action)) and not bool(carry.departed)  # a turn departs nowhere
     to_place_0 = repeat.RepeatNavigator(view_map=vm, goal=jnp.zeros(n, bool).at[turns + 1].set(True), max_moves=20)
     carry = to_place_0.init(jax.random.key(0))
     carry, decision = to_place_0.decide(carry, jnp.asarray(strips[turns]))  # its recorded move drives there

@@ -109,7 +109,7 @@ class RepeatCarry:
     approaching: Array  # bool on the final approach: the plan's recorded moves are kept to, seen or not
     belief: Array  # [N] float32 the filtered belief over the views (`belief`; uniform while it is off)
     action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
-    departed: Array  # bool a drive was made: the turns between legs' start spins (`ViewMap.start_turns`) are closed
+    departed: Array  # bool a drive was made: plans no longer cross the turns between legs' start spins (`ViewMap.start_turns`)
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",

@@ -88,8 +88,8 @@ def build(strips: Array, move_from: Array, actions: Array, links: bool = False, 
     `join_starts`, every leg began at one place facing anywhere (the guide's start): the legs'
     first spots are one spot too, each leg's headings turned by the offset at which its first
     spin's images align with the first leg's (`start_offsets`); a leg whose spin aligns with
-    too few views stays apart. The turns between legs' start spins are kept apart too
-    (`start_turns`): the repeat navigator takes them only before its first drive."""
+    too few views stays apart. The turns between legs' start spins are marked
+    (`start_turns`): the repeat navigator plans across them only before its first drive."""
     strips = smooth(strips, blur)
     n = strips.shape[0]
     idx = jnp.arange(n)
@@ -165,26 +165,27 @@ def start_offsets(dist: Array, shift: Array, home: Array, leg: Array, heading: A
                   match: Array) -> tuple[Array, Array]:
     """([N] offset, [N] bool aligned) indexed by leg: the heading to add to each leg's
     recorded headings to express them in the first leg's frame, from its start spin's
-    images. Every pair of start views (i of the first leg, j of another) that match
+    images. Every pair of a first-leg start view i and another leg's start view j that match
     (`dist` below `match`) votes for the offset heading[i] + their measured turn −
-    heading[j]; the fullest bin wins and its votes are averaged on the circle. A leg with
-    fewer than `START_VOTES` agreeing pairs is not aligned (offset 0)."""
+    heading[j]; the bin whose votes and half its neighbours' are the most wins, and the
+    votes within one bin of its centre are averaged on the circle. A leg with fewer than
+    `START_VOTES` of them is not aligned (offset 0). (`ViewMap.heading` keeps each leg's
+    own frame.)"""
     n = dist.shape[0]
     pair = home[:, None] & home[None, :] & (leg[:, None] == 0) & (leg[None, :] > 0) & (dist < match)
     theta = heading[:, None] + views.heading_offset(shift) - heading[None, :]
     theta = jnp.angle(jnp.exp(1j * theta))
     width = 2 * jnp.pi / START_BINS
     bins = jnp.floor((theta + jnp.pi) / width).astype(jnp.int32) % START_BINS
-    key = jnp.broadcast_to(leg[None, :], (n, n)) * START_BINS + bins
-    votes = jax.ops.segment_sum(pair.astype(jnp.float32).ravel(), key.ravel(), num_segments=n * START_BINS)
+    leg_of_j = jnp.broadcast_to(leg[None, :], (n, n)).ravel()
+    key = leg_of_j * START_BINS + bins.ravel()
+    votes = jax.ops.segment_sum(pair.astype(jnp.float32).ravel(), key, num_segments=n * START_BINS)
     votes = votes.reshape(n, START_BINS)
     near = votes + 0.5 * (jnp.roll(votes, 1, axis=1) + jnp.roll(votes, -1, axis=1))  # a bin and half its neighbours
     centre = (jnp.argmax(near, axis=1) + 0.5) * width - jnp.pi  # [legs]
     agree = pair & (jnp.abs(jnp.angle(jnp.exp(1j * (theta - centre[leg][None, :])))) <= width)
-    unit = jax.ops.segment_sum(jnp.where(agree, jnp.exp(1j * theta), 0).ravel(),
-                               jnp.broadcast_to(leg[None, :], (n, n)).ravel(), num_segments=n)
-    count = jax.ops.segment_sum(agree.astype(jnp.int32).ravel(), jnp.broadcast_to(leg[None, :], (n, n)).ravel(),
-                                num_segments=n)
+    unit = jax.ops.segment_sum(jnp.where(agree, jnp.exp(1j * theta), 0).ravel(), leg_of_j, num_segments=n)
+    count = jax.ops.segment_sum(agree.astype(jnp.int32).ravel(), leg_of_j, num_segments=n)
     aligned = (count >= START_VOTES) | (jnp.arange(n) == 0)
     return jnp.where(aligned, jnp.angle(unit), 0.0).astype(jnp.float32), aligned
 
