@@ -316,8 +316,7 @@ class Config:
         if self.nav.navigator not in registry.names():
             raise ValueError(f"nav.navigator must be a registered navigator ({', '.join(registry.names())}), "
                              f"got {self.nav.navigator!r}")
-        if self.repeat.join_starts and not (self.explore.policy == "guide" and self.repeat.spots) or (
-                self.repeat.join_starts and self.docked):
+        if self.repeat.join_starts and (self.explore.policy != "guide" or not self.repeat.spots or self.docked):
             raise ValueError("repeat.join_starts joins the spots where the guide's legs began facing anywhere: it "
                              "needs explore.policy='guide' and repeat.spots=True, and no explore.guide_dock (a dock "
                              "joins them already)")
