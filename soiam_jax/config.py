@@ -189,6 +189,7 @@ class RepeatConfig:
     goal_named: bool = False  # ... those views are the ones where the guide named a place (its legs' last images), not their spots
     goal_spot: bool = False  # a goal also names the views its spot's recorded turns lead from: arrival at the place, facing any way
     goal_unique: float = 0.0  # > 0: a goal image names the nearest end of a guide's leg, and none when another leg's end lies within this × its distance
+    goal_facing: float = 0.0  # > 0 (rad): ... the leg ends are their views facing within this of the way the guide left the robot
     failure_penalty: float = 3.0  # extra cost of a recorded move seen to fail, when replanning
     home_search: bool = False  # no path to a goal on the map: drive back to where a leg began and look around
     spots: bool = True  # views taken turning on the spot are one place: any two joined by one turn (odometry)
@@ -222,7 +223,7 @@ class RepeatConfig:
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
                                     "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach",
-                                    "goal_unique"))
+                                    "goal_unique", "goal_facing"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:

@@ -367,6 +367,19 @@ def test_goal_spot_is_the_views_that_recorded_turns_on_the_spot_lead_to_the_goal
         assert set(np.flatnonzero(np.asarray(spot))) == want, goal
 
 
+def test_leg_end_facing_keeps_the_end_spots_views_facing_the_way_the_leg_ended():
+    """On the hand-built exploration leg 1 ends at view 6 (alone on its spot) and leg 2 at
+    view 8, turned from view 7 by 0.3 units: within less than that turn only the last views
+    face the way their legs ended; within more, view 7 too."""
+    move_from, actions = _spot_exploration()
+    turn = viewmap.TURN_RAD_PER_UNIT * 0.3
+    for tolerance, want in ((0.5 * turn, {6, 8}), (1.5 * turn, {6, 7, 8})):
+        facing = viewmap.leg_end_facing(jnp.asarray(move_from), jnp.asarray(actions), 9, tolerance)
+        assert set(np.flatnonzero(np.asarray(facing))) == want, tolerance
+    ends = viewmap.leg_end_spots(jnp.asarray(move_from), jnp.asarray(actions), 9)
+    assert set(np.flatnonzero(np.asarray(ends))) == {6, 7, 8}
+
+
 def test_arrive_entered_arrives_only_on_a_goal_spot_entered_by_an_expected_move():
     """Goal view 5, its spot {4, 5} (a turn on the spot). Driving from view 3 as planned into
     view 4, then turning to view 5: arrival. Jumping into the spot instead (expecting view 2,
@@ -390,6 +403,37 @@ def test_arrive_entered_arrives_only_on_a_goal_spot_entered_by_an_expected_move(
         assert int(carry.outcome) == outcome, (entered_rule, acted_at)
         search = repeat.turn_action(jnp.float32(nav.search_turn)) if outcome == repeat.RUNNING else jnp.zeros(2)
         np.testing.assert_allclose(np.asarray(decision.action), np.asarray(search), atol=1e-6)
+
+
+def test_with_a_belief_a_spot_is_entered_one_recorded_move_early_and_a_turn_does_not_leave_it():
+    """Goal view 5, its spot {4, 5}. A drive that slips ends a view further than recorded: the
+    robot expected view 3 (the move before the spot) and its image after a correction turn
+    is view 4's. With a belief that takes the spot it has entered, and it arrives on turning
+    to view 5. Expecting view 1 (two moves before the spot), the same image is a jump, and
+    it looks around. Once entered, a look-around turn keeps it entered wherever the belief
+    went; a drive does not."""
+    from soiam_jax.navigators import belief
+
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(11).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions))
+    goal = jnp.zeros(9, bool).at[5].set(True)
+    nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, arrive_entered=True,
+                                 belief=belief.BeliefModel(), min_correction=float("inf"))
+    turn = jnp.asarray([-0.05, 0.05])
+    for expected, outcome in ((3, repeat.REACHED), (1, repeat.RUNNING)):
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), expected=jnp.int32(expected),
+                                    acted_at=jnp.int32(expected), moves=jnp.int32(3), action=turn)
+        carry, decision = nav.decide(carry, jnp.asarray(strips[4]))
+        np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)
+        assert bool(carry.entered) == (expected == 3)
+        carry, _ = nav.decide(carry, jnp.asarray(strips[5]))
+        assert int(carry.outcome) == outcome, expected
+    for last, kept in ((turn, True), (jnp.asarray([1.0, 1.0]), False)):
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), entered=jnp.bool_(True), moves=jnp.int32(3),
+                                    action=last, belief=jnp.zeros(9).at[4].set(1.0))
+        carry, _ = nav.decide(carry, jnp.asarray(strips[0]))  # the belief leaves the spot for view 0
+        assert bool(carry.entered) == kept
 
 
 def test_recorded_leg_moves_and_the_task_budget_against_a_numpy_reference():

@@ -261,7 +261,12 @@ class RepeatNavigator:
             spot = goal_spot(vm, self.goal)
             on_spot = spot[plan.nodes[first_move_of(vm, plan)]] & plan.reachable
             came_in = (expected >= 0) & spot[jnp.maximum(expected, 0)] & (acted_at >= 0) & ~spot[jnp.maximum(acted_at, 0)]
-            entered = on_spot & ((moves == 0) | carry.entered | came_in)
+            if self.belief is not None:  # or the belief took the spot when one recorded move before it was expected
+                before = (expected >= 0) & ~spot[jnp.maximum(expected, 0)] \
+                    & jnp.any((vm.the_map.support[jnp.maximum(expected, 0)] > 0) & spot)
+                came_in = came_in | (before & (jnp.sum(jnp.where(spot, posterior, 0.0)) >= self.belief_arrive))
+            # A turn on the spot (looking around) does not leave it.
+            entered = (on_spot & ((moves == 0) | carry.entered | came_in)) | (carry.entered & ~is_drive(carry.action))
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~(believed_goal & ~entered))
         if self.arrive_tracked:  # a belief that jumped onto the goal may be a look-alike: look around, not arrive
             # A move the plan expected to end in the goal may end at another goal view: no jump.

@@ -54,6 +54,8 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
         n = trace.strips.shape[0]
         if r.goal_unique > 0:  # the nearest leg end, told apart from every other leg's
             leg, ends = viewmap.legs(trace.move_from, n), viewmap.leg_end_spots(trace.move_from, trace.actions, n)
+            if r.goal_facing > 0:  # only the ends' views facing the way the guide left the robot
+                ends = viewmap.leg_end_facing(trace.move_from, trace.actions, n, r.goal_facing)
             by_place = jax.vmap(lambda i: repeat.unique_goal_views(
                 view_map, tasks.at_site[i], leg, ends, r.goal_unique, r.max_shift, ratio=r.goal_ratio,
                 accept=r.goal_accept, blur=r.view_blur))(place)

@@ -216,6 +216,19 @@ def leg_end_spots(move_from: Array, actions: Array, n: int) -> Array:
     return jnp.any((spot[:, None] == spot[None, :]) & last[None, :], axis=1)
 
 
+def leg_end_facing(move_from: Array, actions: Array, n: int, tolerance: float) -> Array:
+    """[N] bool: the views of each leg's end spot (`leg_end_spots`) whose heading there lies
+    within `tolerance` rad of the leg's last view's: the way the guide left the robot facing
+    its place, not the turns it made arriving, which may face any other place. Headings are
+    the recorded turns (`spot_headings`); no pose enters it."""
+    reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
+    left = jnp.zeros(n, bool).at[move_from].set(True)
+    spot, heading = spot_headings(move_from, actions, reached)
+    last = ~left
+    apart = jnp.abs(jnp.angle(jnp.exp(1j * (heading[:, None] - heading[None, :]))))
+    return jnp.any((spot[:, None] == spot[None, :]) & last[None, :] & (apart <= tolerance), axis=1)
+
+
 def legs(move_from: Array, n: int) -> Array:
     """[N] int32 each view's leg: 0 for the first, one more at every view no recorded move
     reaches (where the guide began again)."""

@@ -5,8 +5,9 @@ first turning the robot once around at the centre (Experiment 4's exploration, S
 applied to any arena) and ending when the robot stands at the place facing it (at least
 32 moves a leg, fitted to the guide's slowest leg). The wheels slip by a relative 5 %.
 Then the robot starts within 5 cm of the spawn site facing anywhere and is sent to each
-place, the goal given by the image seen there (the nearest end of a leg, and no goal
-where another leg's end matches it nearly as well: two places that look alike); it keeps
+place, the goal given by the image seen there (the nearest end of a leg, among the views
+facing within 0.5 rad of the way the guide left the robot, and no goal where another leg's
+end matches it nearly as well: two places that look alike); it keeps
 a belief over its views from move to move (`navigators.belief`) and declares arrival only
 at a goal view it reached as planned, on the goal's spot entered by a move the plan
 expected to end there, with the belief on the goal.
@@ -24,7 +25,7 @@ TOUR = Protocol(
               "explore.guide_face_place": True, "memory.windows": 1,
               "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "paper.hypotheses": 4,
               "paper.failure_penalty": 10.0, "repeat.arrive_tracked": True, "repeat.arrive_entered": True,
-              "repeat.belief": True, "repeat.goal_unique": 1.05,
+              "repeat.belief": True, "repeat.goal_unique": 1.05, "repeat.goal_facing": 0.5,
               "world.action_noise": 0.05, "eval.spawn_jitter": 0.05},  # wheel slip, and tasks not from the teaching's spot
     quick={"eval.queries_per_place": 2},
     guide_legs={"full": 0, "quick": 0},  # 0: one leg per place of the scene
