@@ -27,7 +27,9 @@ Built from known pieces (docs/findings.md measures each):
   plan expected to end in the goal): a belief that jumps onto a goal view from elsewhere
   (re-localizing on a look-alike) makes it look around instead; `arrive_entered` declares
   arrival only while the belief is on the goal's spot (`goal_spot`) since a move from
-  outside it that the plan expected to end there: a look-alike spot reached by a jump and
+  outside it that the plan expected to end there (with `belief`, also once the belief takes
+  the spot while the view one recorded move before it was expected: a drive that slips
+  skips a view), and a turn does not leave the spot: a look-alike spot reached by a jump and
   turned about on is no arrival; `goal_sweep` keeps to the
   recorded turns on the goal's spot even where their views are not seen, and turns the
   robot about where it stands, up to that many turns, when the move that should have
