@@ -367,14 +367,14 @@ def test_goal_spot_is_the_views_that_recorded_turns_on_the_spot_lead_to_the_goal
         assert set(np.flatnonzero(np.asarray(spot))) == want, goal
 
 
-def test_leg_end_facing_keeps_the_end_spots_views_facing_the_way_the_leg_ended():
+def test_leg_end_spots_facing_keep_the_views_facing_the_way_the_leg_ended():
     """On the hand-built exploration leg 1 ends at view 6 (alone on its spot) and leg 2 at
     view 8, turned from view 7 by 0.3 units: within less than that turn only the last views
     face the way their legs ended; within more, view 7 too."""
     move_from, actions = _spot_exploration()
     turn = viewmap.TURN_RAD_PER_UNIT * 0.3
     for tolerance, want in ((0.5 * turn, {6, 8}), (1.5 * turn, {6, 7, 8})):
-        facing = viewmap.leg_end_facing(jnp.asarray(move_from), jnp.asarray(actions), 9, tolerance)
+        facing = viewmap.leg_end_spots(jnp.asarray(move_from), jnp.asarray(actions), 9, tolerance)
         assert set(np.flatnonzero(np.asarray(facing))) == want, tolerance
     ends = viewmap.leg_end_spots(jnp.asarray(move_from), jnp.asarray(actions), 9)
     assert set(np.flatnonzero(np.asarray(ends))) == {6, 7, 8}

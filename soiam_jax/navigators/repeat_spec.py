@@ -3,7 +3,8 @@
 It reads the exploration's own views (`viewmap.ViewMap`, built under `Config.repeat`, a
 `config.RepeatConfig`), not the memory. A goal image names its nearest views
 (`repeat.goal_views`), or with `repeat.goal_unique` the nearest end of a guide's leg when
-no other leg's end matches nearly as well (`repeat.unique_goal_views`); a word bound by
+no other leg's end matches nearly as well (`repeat.unique_goal_views`; with
+`repeat.goal_facing`, of the ends' views facing the way the guide left the robot); a word bound by
 visit the views where the guide named its place, else the views nearest to the views
 shown with it.
 """
@@ -53,9 +54,8 @@ def goals(config, view_map: viewmap.ViewMap, learned: Learned, tasks: Goals) -> 
         trace = learned.trace
         n = trace.strips.shape[0]
         if r.goal_unique > 0:  # the nearest leg end, told apart from every other leg's
-            leg, ends = viewmap.legs(trace.move_from, n), viewmap.leg_end_spots(trace.move_from, trace.actions, n)
-            if r.goal_facing > 0:  # only the ends' views facing the way the guide left the robot
-                ends = viewmap.leg_end_facing(trace.move_from, trace.actions, n, r.goal_facing)
+            facing = r.goal_facing if r.goal_facing > 0 else float("inf")  # the ends' views facing the way the guide left the robot
+            leg, ends = viewmap.legs(trace.move_from, n), viewmap.leg_end_spots(trace.move_from, trace.actions, n, facing)
             by_place = jax.vmap(lambda i: repeat.unique_goal_views(
                 view_map, tasks.at_site[i], leg, ends, r.goal_unique, r.max_shift, ratio=r.goal_ratio,
                 accept=r.goal_accept, blur=r.view_blur))(place)

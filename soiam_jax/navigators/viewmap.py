@@ -205,28 +205,19 @@ def spot_headings(move_from: Array, actions: Array, reached: Array) -> tuple[Arr
     return spot.astype(jnp.int32), total - total[spot]
 
 
-def leg_end_spots(move_from: Array, actions: Array, n: int) -> Array:
+def leg_end_spots(move_from: Array, actions: Array, n: int, facing: float = float("inf")) -> Array:
     """[N] bool: the views of the spot where each leg's record ends (its last view and the
     views turned or stood at there before it): where the guide stopped the robot and showed
-    it a place. The robot's own record: no pose enters it."""
-    reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
-    left = jnp.zeros(n, bool).at[move_from].set(True)
-    spot, _ = spot_headings(move_from, actions, reached)
-    last = ~left  # no recorded move leaves it: a leg's last view
-    return jnp.any((spot[:, None] == spot[None, :]) & last[None, :], axis=1)
-
-
-def leg_end_facing(move_from: Array, actions: Array, n: int, tolerance: float) -> Array:
-    """[N] bool: the views of each leg's end spot (`leg_end_spots`) whose heading there lies
-    within `tolerance` rad of the leg's last view's: the way the guide left the robot facing
-    its place, not the turns it made arriving, which may face any other place. Headings are
-    the recorded turns (`spot_headings`); no pose enters it."""
+    it a place. With `facing` (rad), only those whose heading there lies within it of the
+    leg's last view's: the way the guide left the robot facing its place, not the turns it
+    made arriving, which may face another place. Headings are the recorded turns
+    (`spot_headings`): the robot's own record, no pose enters it."""
     reached = jnp.zeros(n, bool).at[move_from + 1].set(True)
     left = jnp.zeros(n, bool).at[move_from].set(True)
     spot, heading = spot_headings(move_from, actions, reached)
-    last = ~left
+    last = ~left  # no recorded move leaves it: a leg's last view
     apart = jnp.abs(jnp.angle(jnp.exp(1j * (heading[:, None] - heading[None, :]))))
-    return jnp.any((spot[:, None] == spot[None, :]) & last[None, :] & (apart <= tolerance), axis=1)
+    return jnp.any((spot[:, None] == spot[None, :]) & last[None, :] & (apart <= facing), axis=1)
 
 
 def legs(move_from: Array, n: int) -> Array:

@@ -10,7 +10,8 @@ facing within 0.5 rad of the way the guide left the robot, and no goal where ano
 end matches it nearly as well: two places that look alike); it keeps
 a belief over its views from move to move (`navigators.belief`) and declares arrival only
 at a goal view it reached as planned, on the goal's spot entered by a move the plan
-expected to end there, with the belief on the goal.
+expected to end there (or one recorded move early: a drive that slipped), with the belief
+on the goal.
 The paper's navigator on the same tour takes its best options (Exp 4's).
 """
 
