@@ -1,6 +1,6 @@
 """Reproduce the paper's Experiments 1-4 (Sec. 5) over many seeds, beside the paper's numbers.
 
-    python scripts/reproduce.py                  # full: 32 seeds of every experiment
+    python scripts/reproduce.py                  # full: 32 test-split seeds of every experiment
     python scripts/reproduce.py --quick          # 3 seeds, short explorations: minutes on 2 CPU cores
     python scripts/reproduce.py --seeds 64 --out results/full --only exp1,exp4
     python scripts/reproduce.py --set nav.moves=30          # any config field (soiam_jax.config), every experiment
@@ -47,6 +47,7 @@ import pathlib
 import sys
 import time
 
+from soiam_jax import splits
 from soiam_jax.report import run
 from soiam_jax.report.configs import build_configs
 from soiam_jax.report.paper import EXPERIMENTS, SIZES
@@ -63,6 +64,8 @@ def parse(argv):
     p.add_argument("--out", default=None, help="output folder (default results/)")
     p.add_argument("--only", default=",".join(EXPERIMENTS), help="comma-separated subset of exp1,exp2,exp3,exp4")
     p.add_argument("--seed", type=int, default=0, help="base PRNG seed")
+    p.add_argument("--split", default=splits.REPORTING_DEFAULT, choices=tuple(splits.SPLITS),
+                   help="whose seeds: test (held out, the default: the report's numbers) or train (tuning)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a config field (group.field=value, soiam_jax.config) for every experiment; it wins over this script's own settings")
     p.add_argument("--no-robustness", action="store_true", help="skip the extra noise runs of Exp 1")
@@ -122,7 +125,7 @@ def main(argv=None) -> int:
     results, report = run.reproduce(
         configs, worlds, only=only, mode=mode, seeds=seeds, base_seed=args.seed, out=out, threads=args.threads,
         export_cache=not args.no_export_cache, no_robustness=args.no_robustness, no_gif=args.no_gif,
-        command=" ".join(["python", "scripts/reproduce.py"] + argv), wall0=wall0)
+        command=" ".join(["python", "scripts/reproduce.py"] + argv), wall0=wall0, split=args.split)
     print(report.split("## Experiment 1")[0])
     print(f"done in {results['timing']['total_wall_s']:.0f} s: {out / 'REPORT.md'}, {out / 'results.json'}")
     return 0

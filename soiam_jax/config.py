@@ -15,7 +15,11 @@ Defaults are the sweep's: Experiment 1's arena, the random walk, the paper's nav
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import functools
+import inspect
 import math
+import re
 import typing
 from typing import Literal
 
@@ -217,13 +221,14 @@ class RepeatConfig:
     belief_floor: float = 1e-3  # ... share of the belief spread evenly over the views after each move
     belief_outlier: float = float("inf")  # ... an image matched worse than this × the map's scale says no more against a view
     belief_random: float = 0.0  # ... the share of images that say nothing: one image weighs against a view at most 1/this times
+    verify_arrival: float = 0.0  # > 0: an arrival whose image matches the goal worse than this × the map's scale is checked from another view of the spot first
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",
                                           "belief_ratio", "belief_drive_sigma", "belief_turn_sigma", "belief_outlier"),
                           non_negative=("failure_penalty", "view_blur", "heading_gate", "track_ratio", "goal_sweep", "approach",
                                     "approach_drives", "belief_unmodelled", "belief_floor", "goal_stops", "belief_random", "belief_reach",
-                                    "goal_unique", "goal_facing"))
+                                    "goal_unique", "goal_facing", "verify_arrival"))
         if not self.goal_ratio >= 1.0:
             problems.append(f"goal_ratio must be at least 1 (the nearest view is always a goal view), got {self.goal_ratio}")
         if not 0 <= self.max_shift <= 8:
@@ -346,10 +351,14 @@ class Config:
             path, sep, text = item.partition("=")
             path = moved(path.strip())
             group, _, field = path.partition(".")
-            fields = {f.name for f in dataclasses.fields(GROUPS[group])} if group in GROUPS else set()
-            if not sep or field not in fields:
-                raise ValueError(f"--set {item!r}: expected group.field=value with group one of "
-                                 f"{', '.join(GROUPS)}{_suggest(path)}")
+            if not sep or "." not in path:
+                raise ValueError(f"--set {item!r}: expected group.field=value (e.g. nav.sigma=3){_suggest(path)}")
+            if group not in GROUPS:
+                raise ValueError(f"--set {item!r}: no config group {group!r}{_suggest(path)} "
+                                 f"(groups: {', '.join(GROUPS)}; --print-config lists every field)")
+            if field not in {f.name for f in dataclasses.fields(GROUPS[group])}:
+                raise ValueError(f"--set {item!r}: {group} has no field {field!r}{_suggest(path)} "
+                                 f"(--print-config lists every field with its default)")
             current = getattr(getattr(self, group), field)
             try:
                 changes[path] = _parse(text, current)
@@ -455,8 +464,36 @@ def moved(path: str) -> str:
 
 
 def _suggest(path: str) -> str:
-    """' (did you mean nav.sigma?)' for a flat name of earlier versions, else ''."""
+    """' (did you mean nav.sigma?)' for a name of earlier versions or a near miss of a field's
+    dotted name (a typo, or the field under another group), else ''."""
     name = path.rpartition(".")[2]
     if path in LEGACY_NAMES or name in LEGACY_NAMES:
         return f" (did you mean {LEGACY_NAMES.get(path, LEGACY_NAMES.get(name))}?)"
-    return ""
+    dotted = [f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)]
+    close = difflib.get_close_matches(path, dotted, n=3, cutoff=0.75)
+    close = close or [d for d in dotted if d.rpartition(".")[2] == name]  # the right field in another group
+    return f" (did you mean {' or '.join(close)}?)" if close else ""
+
+
+@functools.cache
+def field_help(kind: type) -> dict:
+    """{field: its one-line comment in this module's source}: the help `describe` prints."""
+    lines = inspect.getsource(kind).splitlines()
+    found = (re.match(r"\s+(\w+)\s*:[^#]*#\s*(.*)$", line) for line in lines)
+    return {m.group(1): m.group(2).strip() for m in found if m}
+
+
+def describe(config: "Config") -> str:
+    """Every field of `config` as `group.field = value  # what it does`, group by group:
+    what `--print-config` shows, and the names `--set` takes."""
+    out = []
+    for group, kind in GROUPS.items():
+        out.append(f"[{group}] {(kind.__doc__ or '').strip().splitlines()[0]}")
+        helps = field_help(kind)
+        for f in dataclasses.fields(kind):
+            value = getattr(getattr(config, group), f.name)
+            default = f.default if f.default is not dataclasses.MISSING else None
+            changed = "" if value == default else f"  (default {default!r})"
+            note = helps.get(f.name, "")
+            out.append(f"  {group}.{f.name} = {value!r}{changed}" + (f"  # {note}" if note else ""))
+    return "\n".join(out)

@@ -18,7 +18,7 @@ def test_dotted_overrides_are_typed_and_validated_per_group():
     assert config.eval.baseline is False and config.memory.windows == 5
     assert Config() == Config() and hash(Config()) == hash(Config())  # static: closed over by jit
     for bad, message in ((["sigma=2"], "did you mean nav.sigma"), (["nav.sigma"], "expected group.field=value"),
-                         (["nav.colour=1"], "group one of world, explore"), (["nav.moves=two"], "needs a int"),
+                         (["nav.colour=1"], "nav has no field .colour."), (["colour.red=1"], "no config group .colour."), (["nav.moves=two"], "needs a int"),
                          (["nav.sigma=inf"], "not finite"), (["eval.baseline=maybe"], "true or false"),
                          (["nav.goal_by=smell"], "nav.goal_by must be one of image, word"),
                          (["nav.moves=0"], "nav.moves must be at least 1"),
@@ -34,7 +34,7 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     new = {"nav.navigator", "explore.guide_face_place", "explore.guide_dock", "explore.guide_leg_fit",
            "nav.moves_fit", "eval.spawn_jitter", "repeat.goal_sweep", "repeat.arrive_entered",
            "repeat.approach", "repeat.approach_drives", "repeat.goal_stops", "repeat.goal_spot", "repeat.goal_named",
-           "repeat.goal_unique", "repeat.join_starts", "repeat.goal_facing"}  # fields no earlier version had under another name
+           "repeat.goal_unique", "repeat.join_starts", "repeat.goal_facing", "repeat.verify_arrival"}  # fields no earlier version had under another name
     new |= {f"repeat.{f.name}" for f in dataclasses.fields(GROUPS["repeat"]) if f.name.startswith("belief")}
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])

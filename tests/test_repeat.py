@@ -565,3 +565,37 @@ def test_the_turns_between_legs_start_spins_are_taken_only_before_the_first_driv
     carry = to_place_0.init(jax.random.key(0))
     carry, decision = to_place_0.decide(carry, jnp.asarray(strips[turns]))  # its recorded move drives there
     assert bool(repeat.is_drive(decision.action)) and bool(carry.departed)
+
+
+def test_verify_arrival_checks_a_doubtful_arrival_from_another_view_of_the_goals_spot():
+    """Goal view 5, its spot {4, 5} (the recorded turn 4 -> 5, 0.47 rad). An image that is view
+    5 itself is no doubt: arrival at once. An image that matches view 5 only roughly (a blend
+    with view 8) first turns the robot by the recorded turn back to view 4: if view 4 is then
+    seen, the robot turns back to view 5 and arrives; if it sees something else (a look-alike
+    place), it does not arrive."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(11).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+    goal = jnp.zeros(9, bool).at[5].set(True)
+    nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, verify_arrival=0.2,
+                                 min_correction=float("inf"))
+    rough = 0.7 * strips[5] + 0.3 * strips[8]
+    d = np.asarray(repeat.goal_distances(vm, jnp.asarray(rough[:, 8:32]), blur=0.0)) / float(vm.scale)
+    assert np.argmin(d) == 5 and d[5] > 0.2, d  # the nearest view is the goal's, but not closely
+    start = dataclasses.replace(nav.init(jax.random.key(0)), expected=jnp.int32(5), acted_at=jnp.int32(4),
+                                moves=jnp.int32(3))
+    carry, _ = nav.decide(start, jnp.asarray(strips[5]))
+    assert int(carry.outcome) == repeat.REACHED
+    carry, decision = nav.decide(start, jnp.asarray(rough))
+    assert (int(carry.outcome), int(carry.expected), int(carry.verified)) == (repeat.RUNNING, 4, 1)
+    np.testing.assert_allclose(np.asarray(decision.action), np.asarray(vm.the_map.action[5, 4]), atol=1e-6)
+    assert abs(float(viewmap.action_turn(decision.action)) - 0.472) < 0.01
+    seen, decision = nav.decide(carry, jnp.asarray(strips[4]))  # the check view is there
+    assert (int(seen.outcome), int(seen.verified), int(seen.expected)) == (repeat.RUNNING, 2, 5)
+    np.testing.assert_allclose(np.asarray(decision.action), actions[4], atol=1e-6)  # the recorded turn back
+    seen, _ = nav.decide(seen, jnp.asarray(rough))
+    assert int(seen.outcome) == repeat.REACHED
+    elsewhere, _ = nav.decide(carry, jnp.asarray(strips[0]))  # something else: no arrival on the next rough image
+    assert int(elsewhere.verified) == 0
+    elsewhere, _ = nav.decide(elsewhere, jnp.asarray(rough))
+    assert int(elsewhere.outcome) == repeat.RUNNING

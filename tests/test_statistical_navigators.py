@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from ground_truth import check_outcomes_and_ground_truth, concatenate, greater, report
-from soiam_jax import experiment, protocols
+from soiam_jax import experiment, protocols, stats
 
 pytestmark = pytest.mark.statistical
 
@@ -29,11 +29,12 @@ CHUNKS, SEEDS = 4, 8  # 32 seeds, 8 a call: the CPU's fastest batch per seed
 def tour():
     """The paper's navigator with the options that follow the paper's text on Exp 4's rooms
     (32 seeds); on the first 8 seeds, the repeat navigator on the same rooms and on Exp 3's
-    commands (`exp3_tour`, its own random walk). Every run's ground truth checked. Returns
+    commands (`exp3_tour`). Every run's ground truth checked. Returns
     the metrics (paper, repeat, commands) and the world."""
     paper = protocols.EXP4.config("full")
     repeat = paper.replace({"nav.navigator": "repeat", "eval.baseline": False})
-    commands = protocols.EXP3_TOUR.config("full", [f"world.action_noise={paper.world.action_noise}"])  # Exp 4's wheels
+    commands = protocols.EXP3_TOUR.config("full", [f"world.action_noise={paper.world.action_noise}",  # Exp 4's wheels
+                                                   "eval.baseline=false"])  # the walk reaches none of them (0/64)
     world = experiment.load_world(paper)
     explore = jax.jit(jax.vmap(lambda k: experiment.explore_seed(world, paper, k)))
     papers, firsts = (jax.jit(jax.vmap(lambda k, s, t, cs=cs: experiment.evaluate_navigators(world, paper, cs, k, s, t)))
@@ -80,10 +81,11 @@ def test_exp3_commands_after_the_tour_reach_their_places(tour):
     and across links, and arrives only where its plan led it, after confirming a start
     believed at the goal (measured 28/32 on 2026-12-22; 27/32 on 2026-12-20 without those
     rules; 62/64 on the first 16 seeds of the sweep on
-    2026-12-17, bound by true position; the paper's navigator 0/64, the random walk 0/64)."""
+    2026-12-17, bound by true position; the paper's navigator 0/64, the random walk 0/64,
+    so the walk does not run here: the level is pinned instead)."""
     m = tour[0][2]
-    assert greater(m["success"], m["baseline_success"]) < 0.01
     assert m["success"].mean() >= 0.8
+    assert stats.wilson(int(m["success"].sum()), m["success"].size)[1] >= 0.6
 
 
 WORDS = ("one", "two", "three", "four", "ichi", "ni", "san", "yon")

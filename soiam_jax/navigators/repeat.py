@@ -47,7 +47,11 @@ Built from known pieces (docs/findings.md measures each):
   record): the expected view is also kept to while the belief holds it likely, a robot that
   lost it plans from the likely views (an unlikely view, never at the goal, only when no
   likely one leads there), and it arrives only where `belief_arrive` of the belief is on the
-  goal's views, else it looks around.
+  goal's views, else it looks around; `verify_arrival` (> 0) checks an arrival whose image
+  matches the goal views worse than that × the map's scale before declaring it: the robot
+  turns to another recorded view of the goal's spot and arrives only if the image there
+  shows that view as tracking would (within `track_ratio` × scale, or `candidate_ratio` ×
+  the best match): a look-alike place seldom looks alike from a second heading.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -81,6 +85,7 @@ SWEEP_RAD = 0.2  # rad: the goal sweep's step, a little over the heading the shi
 DRIVE = 0.1  # a recorded move drives (rather than turns on the spot) when its wheels' mean speed exceeds this
 UNLIKELY_START = 1e4  # a plan's cost of starting at a view outside the likely ones: any likely start comes first
 CONFIRM_RATIO = 1.4  # ... where its view must lie within this × the map's scale of some view (docs/findings.md)
+VERIFY_TURN = 0.3  # rad: an arrival is checked at the spot's view nearest in heading at least this far from it (past the shift matching's 8 px)
 
 
 def turn_action(angle: Array, seconds: float = 0.5) -> Array:
@@ -112,11 +117,13 @@ class RepeatCarry:
     belief: Array  # [N] float32 the filtered belief over the views (`belief`; uniform while it is off)
     action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
     departed: Array  # bool a drive was made: plans no longer cross the turns between legs' start spins (`ViewMap.start_turns`)
+    verified: Array  # int32 `verify_arrival`: 0 unchecked, 1 turned to the spot's check view, 2 the check view was seen (until a drive)
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
-                          "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive"))
+                          "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive",
+                          "verify_arrival"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -150,6 +157,7 @@ class RepeatNavigator:
     belief_cost: float = 10.0  # ... a plan may start at a less likely view at this many moves per e-fold of belief
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
     belief_reach: float = 1.0  # ... an unlikely view may start a plan while its belief is within floor^this of the likeliest
+    verify_arrival: float = 0.0  # > 0: an arrival whose image matches the goal worse than this × scale is checked from a second heading first
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -161,7 +169,7 @@ class RepeatNavigator:
                            searched=jnp.int32(0), candidates=jnp.ones(n, bool), heading=jnp.float32(jnp.nan),
                            backoff=jnp.int32(-1), swept=jnp.int32(0), entered=jnp.bool_(False),
                            streak=jnp.int32(0), approaching=jnp.bool_(False), belief=beliefs.uniform(n),
-                           action=jnp.zeros(2, jnp.float32), departed=jnp.bool_(False))
+                           action=jnp.zeros(2, jnp.float32), departed=jnp.bool_(False), verified=jnp.int32(0))
 
     def decide(self, carry: RepeatCarry, image: Array):
         """Match the image to the views, keep to or re-localize on them, plan, pick the next action."""
@@ -181,6 +189,9 @@ class RepeatNavigator:
         d_expected = dmin[jnp.maximum(expected, 0)]
         relative = jnp.bool_(False) if self.track_absolute else d_expected <= self.candidate_ratio * best
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
+        verified = carry.verified
+        if self.verify_arrival > 0:  # turned to the goal spot's check view: did the image itself show it?
+            verified = jnp.where(verified == 1, jnp.where(tracking, 2, 0), verified)  # (the belief's say comes below)
         posterior = carry.belief
         if self.belief is not None:  # the views the moves and images so far make likely, not this image alone
             zone = goal_zone(vm, self.goal)
@@ -307,6 +318,13 @@ class RepeatNavigator:
             turn = jnp.where(k % 2 == 1, 1.0, -1.0) * k * SWEEP_RAD  # to +a, -a, +2a, -2a, ... of where it began
             action = jnp.where(sweeping, turn_action(turn), action)
             swept = jnp.where(sweeping, k, jnp.where(tracking, 0, jnp.where(swept > 0, self.goal_sweep + 1, swept)))
+        checking, check_view = jnp.bool_(False), jnp.int32(-1)
+        if self.verify_arrival > 0:  # a doubtful arrival: turn to another view of the goal's spot and look
+            check_view, check_action, has_check = verify_turn(vm, self.goal, here)
+            doubtful = jnp.min(jnp.where(self.goal, dmin, jnp.inf)) > self.verify_arrival * vm.scale
+            checking = running & at_goal & ~off_map & doubtful & has_check & (verified != 2)
+            at_goal = at_goal & ~checking
+            action = jnp.where(checking, check_action, action)
         outcome = jnp.where(running & off_map, LOST, outcome)
         outcome = jnp.where(running & at_goal & ~off_map, REACHED, outcome)
         searched = jnp.where(plan.reachable | sweeping, 0, searched + 1)
@@ -320,6 +338,8 @@ class RepeatNavigator:
         acted_at = jnp.where(go, here, acted_at)
         expected = jnp.where(go & sweeping, sought_view, expected)  # still looking for it (a turn: no move failed)
         acted_at = jnp.where(go & sweeping, sought_view, acted_at)
+        expected = jnp.where(go & checking, check_view, expected)
+        verified = jnp.where(go & checking, 1, jnp.where(go & is_drive(action), 0, verified))
         step = go.astype(jnp.int32)
         last = jnp.where(go, candidates, last)
         if self.heading_gate > 0:  # the heading the view seen gives, then the turn of the move made
@@ -334,11 +354,23 @@ class RepeatNavigator:
                                     streak=jnp.where(go, streak, carry.streak),
                                     approaching=jnp.where(go, approaching, carry.approaching),
                                     belief=jnp.where(go, posterior, carry.belief), action=action,
-                                    departed=carry.departed | (go & is_drive(action)))
+                                    departed=carry.departed | (go & is_drive(action)), verified=verified)
         return carry, Decision(action=action, go=go, believed=here, expected=expected)
 
     def summary(self, carry: RepeatCarry) -> dict:
         return dict(outcome=carry.outcome, moves=carry.moves, replans=carry.replans, first_plan=carry.first_plan)
+
+
+def verify_turn(view_map: ViewMap, goal: Array, here: Array):
+    """The check of an arrival at view `here`: the view of the goal's spot (`goal_spot`)
+    nearest in heading, by a recorded turn, among those at least `VERIFY_TURN` from it, that
+    turn's action, and whether there is one."""
+    m = view_map.the_map
+    turn = (m.support[here] > 0) & (jnp.abs(m.action[here, :, 0] + m.action[here, :, 1]) < 1e-3)
+    angle = jnp.abs(viewmap.action_turn(m.action[here]))
+    usable = turn & goal_spot(view_map, goal) & (angle >= VERIFY_TURN)
+    view = jnp.argmin(jnp.where(usable, angle, jnp.inf)).astype(jnp.int32)
+    return view, m.action[here, view], jnp.any(usable)
 
 
 def goal_zone(view_map: ViewMap, goal: Array, hops: int = 4) -> Array:

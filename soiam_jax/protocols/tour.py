@@ -26,7 +26,7 @@ TOUR = Protocol(
               "explore.guide_face_place": True, "memory.windows": 1,
               "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "paper.hypotheses": 4,
               "paper.failure_penalty": 10.0, "repeat.arrive_tracked": True, "repeat.arrive_entered": True,
-              "repeat.belief": True, "repeat.goal_unique": 1.05, "repeat.goal_facing": 0.5,
+              "repeat.belief": True, "repeat.goal_unique": 1.05, "repeat.goal_facing": 0.5, "repeat.verify_arrival": 0.6,
               "world.action_noise": 0.05, "eval.spawn_jitter": 0.05},  # wheel slip, and tasks not from the teaching's spot
     quick={"eval.queries_per_place": 2},
     guide_legs={"full": 0, "quick": 0},  # 0: one leg per place of the scene

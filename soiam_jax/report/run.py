@@ -333,18 +333,20 @@ def run_exp34(run: Run, name: str, tag: str) -> None:
 
 def reproduce(configs: dict, worlds: dict, *, only, mode: str, seeds: int, base_seed: int, out: pathlib.Path,
               threads: int = 2, export_cache: bool = True, no_robustness: bool = False, no_gif: bool = False,
-              command: str = "", wall0: float | None = None) -> tuple[dict, str]:
+              command: str = "", wall0: float | None = None, split: str = "test") -> tuple[dict, str]:
     """Trace and compile every program, run the experiments in `only`, write results.json,
     the figures, the GIFs and REPORT.md into `out`; returns (results, the report's text).
+    Seed i is the `split`'s seed i (`soiam_jax.splits`: the test split's unless told).
     `wall0` (time.perf_counter) is when the run began, for its total wall time."""
     import jax
     import numpy as np
-    from soiam_jax import sweep
+    from soiam_jax import splits, sweep
 
+    first_seed = splits.check(split, seed=splits.get(split).seed(seeds - 1)).seeds.start
     wall0 = time.perf_counter() if wall0 is None else wall0
-    print(f"reproduce ({mode}): {seeds} seeds of {', '.join(only)} on {jax.device_count()} {jax.default_backend()} "
+    print(f"reproduce ({mode}): {seeds} {split} seeds of {', '.join(only)} on {jax.device_count()} {jax.default_backend()} "
           f"device(s) -> {out}", flush=True)
-    root_keys = sweep.seed_keys(base_seed, np.arange(seeds))
+    root_keys = sweep.seed_keys(base_seed, first_seed + np.arange(seeds))
 
     cache_dir = pathlib.Path(jax.config.jax_compilation_cache_dir)
     units = Units(threads, cache_dir.parent / "reproduce-exports" if export_cache else None)
@@ -363,7 +365,8 @@ def reproduce(configs: dict, worlds: dict, *, only, mode: str, seeds: int, base_
     print(f"all programs ready in {compile_wall:.1f} s (tracing + compiling, {threads} threads)", flush=True)
 
     run.results = results = {
-        "mode": mode, "seeds": seeds, "base_seed": base_seed, "experiments": {}, "robustness": [],
+        "mode": mode, "seeds": seeds, "base_seed": base_seed, "split": split, "first_seed": first_seed,
+        "experiments": {}, "robustness": [],
         "timing": {}, "versions": sweep.versions(), "device": sweep.device_info(),
         "xla_flags": os.environ.get("XLA_FLAGS", ""), "command": command,
         "date": datetime.datetime.now().isoformat(timespec="seconds"), "host": platform.node(),
