@@ -40,7 +40,7 @@ def parse(argv):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field, as for sweep.py")
     p.add_argument("--chunk", type=int, default=16, help="(arena, seed) pairs per call (default 16)")
     p.add_argument("--gallery", type=int, default=12, help="draw up to this many false arrivals (default 12; 0: none)")
-    p.add_argument("--out", default=None, help="output directory (default runs/arenas-<timestamp>)")
+    p.add_argument("--out", default=None, help="output directory (default runs/arenas-<timestamp> in the current directory)")
     p.add_argument("--resume", default=None, metavar="DIR", help="finish the stopped run in DIR (its own arguments)")
     return p.parse_args(argv)
 
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    out = pathlib.Path(args.out or ROOT / "runs" / datetime.datetime.now().strftime("arenas-%Y%m%d-%H%M%S"))
+    out = pathlib.Path(args.out or pathlib.Path.cwd() / "runs" / datetime.datetime.now().strftime("arenas-%Y%m%d-%H%M%S"))
     out.mkdir(parents=True, exist_ok=bool(args.resume))
     done_buckets = {t["places"] for t in timing}
     print(f"arenas: {args.arenas} {split_name} arenas x {args.seeds} seeds, protocol {protocol.name}, buckets "

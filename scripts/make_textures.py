@@ -36,7 +36,7 @@ from PIL import Image, ImageDraw
 
 SIZE = 128
 REPO = Path(__file__).resolve().parent.parent
-DEFAULT_OUT = REPO / "scenes" / "textures"
+DEFAULT_OUT = REPO / "soiam_jax" / "scenes" / "textures"
 
 # name in skimage.data -> licence / provenance, copied from that function's
 # docstring in scikit-image 0.26.0 (skimage/data/README.txt states no licences;
@@ -204,7 +204,7 @@ def _sources_md(entries: list[tuple[str, str, str]], skimage_version: str) -> st
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                    help="output folder (default: scenes/textures in the repository)")
+                    help="output folder (default: soiam_jax/scenes/textures in the repository)")
     args = ap.parse_args(argv)
 
     import skimage

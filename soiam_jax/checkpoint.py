@@ -254,6 +254,24 @@ def completed_chunks(run_dir) -> list[int]:
     return _steps(_run_path(run_dir))
 
 
+def chunk_problem(run_dir, chunk: int) -> str | None:
+    """Why chunk `chunk` of a run cannot be trusted (not committed; a file missing,
+    truncated or changed against its manifest; no manifest), or None when it is whole.
+    Reads file sizes and checksums, not the arrays: what `--resume` checks before it keeps
+    a chunk."""
+    run = _run_path(run_dir)
+    chunk = _chunk_index(chunk)
+    if chunk not in _steps(run):
+        return "not saved"
+    if not _manifest_path(run, chunk).is_file():
+        return f"no manifest ({_manifest_path(run, chunk)}): the save did not finish"
+    try:
+        _check_manifest(run, chunk)
+    except CheckpointError as error:
+        return str(error)
+    return None
+
+
 def _chunk_index(chunk) -> int:
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or int(chunk) < 0:
         raise ValueError(f"chunk must be a non-negative integer, got {chunk!r}")

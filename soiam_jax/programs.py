@@ -67,7 +67,7 @@ def source_fingerprint() -> str:
     import importlib.metadata as md
 
     h = hashlib.sha256()
-    for folder, pattern in ((ROOT / "soiam_jax", "**/*.py"), (ROOT / "scenes", "**/*")):
+    for folder, pattern in ((ROOT / "soiam_jax", "**/*.py"), (ROOT / "soiam_jax" / "scenes", "**/*")):
         for path in sorted(folder.glob(pattern)):
             rel = path.relative_to(ROOT)
             if not path.is_file() or (folder.name == "soiam_jax" and (

@@ -226,7 +226,7 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
                                               "first_seed": first_seed, "versions": versions(), "device": device_info()})
     (out / "chunks").mkdir(exist_ok=True)
     plan = _padded_chunks(seeds, chunk)
-    done = set(checkpoint.completed_chunks(out)) & {i for i in range(len(plan)) if (out / "chunks" / f"{i:05d}.json").exists()}
+    done = set(whole_chunks(out, plan, say=print)) if resume else set()
     todo = [i for i in range(len(plan)) if i not in done]
 
     explore_fn, evaluate_fn = experiment.seed_stages(config)
@@ -261,6 +261,8 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
             say(f"{'loaded' if timing['programs'] == 'loaded' else 'compiled'} in {timing['compile_s']:.1f} s "
                 f"({mesh.size} device(s), {chunk} seeds per call)")
             t0 = time.perf_counter() - explore_s
+            if bar is not None:
+                bar.reset()  # the bar's rate counts running, not compiling
         outputs = stages[1](world, keys, state, trace)
         result = jax.block_until_ready(dict(outputs, state=state, trace=trace, encoder=trace.encoder))
         seconds = time.perf_counter() - t0
@@ -285,6 +287,33 @@ def run(config: experiment.Config, seeds: int, out: str | os.PathLike, chunk: in
     return finish(out, config, tasks, timing, example)
 
 
+def whole_chunks(out: pathlib.Path, plan: list, say=print) -> list[int]:
+    """The chunks of a stopped sweep that `--resume` keeps: its orbax checkpoint committed
+    and matching its manifest (sizes and checksums, `checkpoint.chunk_problem`), and its
+    rows (chunks/NNNNN.json) readable and of the chunk's seeds. Any other chunk is run
+    again, and `say` names it and why: a damaged chunk is never kept, nor silently lost."""
+    whole = []
+    saved = set(checkpoint.completed_chunks(out))
+    for index, ids in enumerate(plan):
+        rows_file = out / "chunks" / f"{index:05d}.json"
+        if index not in saved and not rows_file.exists():
+            continue  # not reached before the stop: nothing to say
+        problem = checkpoint.chunk_problem(out, index) if index in saved else "its checkpoint was not saved"
+        if problem is None:
+            try:
+                seeds = json.loads(rows_file.read_text())["seeds"]
+                problem = None if seeds == list(map(int, ids)) else f"{rows_file} holds seeds {seeds}, not {list(map(int, ids))}"
+            except FileNotFoundError:
+                problem = f"{rows_file} is missing"
+            except (ValueError, KeyError, TypeError) as error:
+                problem = f"{rows_file} is damaged ({type(error).__name__})"
+        if problem is None:
+            whole.append(index)
+        else:
+            say(f"chunk {index} (seeds {ids[0]}-{ids[-1]}) is run again: {problem}")
+    return whole
+
+
 def _end_label(end: tuple, words: tuple) -> str:
     """A task's start or goal as the user wrote it: a place's word, "spawn", or "train:K"."""
     kind, index = end
@@ -294,10 +323,11 @@ def _end_label(end: tuple, words: tuple) -> str:
 def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None = None) -> dict:
     """Gather every chunk's rows (ordered by seed) into results.json / results.csv / plots."""
     meta = checkpoint.read_meta(out)
-    rows, by_seed = [], {}
+    rows, by_seed, chunk_seconds = [], {}, 0.0
     for path in sorted((out / "chunks").glob("*.json")):
         chunk = json.loads(path.read_text())
         rows.extend(chunk["rows"])
+        chunk_seconds += float(chunk.get("seconds", 0.0))
         if "per_task" in chunk:  # chunks written before per-task values existed lack them
             for i, seed in enumerate(chunk["seeds"]):
                 by_seed[seed] = {name: chunk["per_task"][name][i] for name in PER_TASK if name in chunk["per_task"]}
@@ -305,6 +335,10 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
     seeds = [r["seed"] for r in rows]
     if seeds != list(range(meta["seeds"])):
         raise RuntimeError(f"{out}: expected seeds 0..{meta['seeds'] - 1}, found {len(seeds)} rows")
+    # The whole sweep's running time, every chunk's (a resumed run ran only some); compiling is this process's.
+    timing = dict(timing, run_s=chunk_seconds, this_process_run_s=timing.get("run_s", 0.0))
+    if example is None or example["seed"] != seeds[0]:  # the summary's map is the first seed's, resumed or not
+        example = _example(out, config, seeds[0])
     summary = summarize(rows)
     names = [f"{a[0]}:{a[1]}>{b[0]}:{b[1]}" for a, b in tasks]
     per_task = None
@@ -329,6 +363,18 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
     if per_task is not None:
         results["table"] += "\n\n" + format_tasks(per_task)
     return results
+
+
+def _example(out: pathlib.Path, config, seed: int) -> dict | None:
+    """The summary's map of `seed`, from its checkpoint (None if it cannot be read)."""
+    try:
+        loaded = checkpoint.load(out, seed=seed)
+    except (checkpoint.CheckpointError, OSError, ValueError, KeyError):
+        return None
+    if loaded.get("trace") is None:
+        return None
+    return {"map": loaded["map"], "seed": seed,
+            "positions": _cluster_positions(loaded["state"], loaded["trace"], config.memory.place_unit)}
 
 
 def plots(out: pathlib.Path, rows: list[dict], example: dict | None) -> list[str]:

@@ -18,7 +18,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-INTEGRATION = {"test_checkpoint.py", "test_experiments.py", "test_learned_features.py", "test_notebooks.py",
+INTEGRATION = {"test_checkpoint.py", "test_packaging.py", "test_experiments.py", "test_learned_features.py", "test_notebooks.py",
                "test_reproduce.py", "test_sweep.py", "test_renderer.py", "test_textures.py", "test_incremental.py",
                "test_registry.py"}
 

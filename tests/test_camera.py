@@ -11,7 +11,7 @@ from mujoco import mjx
 
 from soiam_jax.world import camera
 
-SCENE = pathlib.Path(__file__).resolve().parent.parent / "scenes" / "exp1_blocks.xml"
+SCENE = pathlib.Path(__file__).resolve().parent.parent / "soiam_jax" / "scenes" / "exp1_blocks.xml"
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-SCENES = pathlib.Path(__file__).resolve().parent.parent / "scenes"
+SCENES = pathlib.Path(__file__).resolve().parent.parent / "soiam_jax" / "scenes"
 FLAT = f"""<mujoco><include file="{SCENES / 'epuck.xml'}"/>
 <asset><material name="floor" rgba="0.8 0.8 0.8 1"/></asset>
 <worldbody><geom name="floor" type="plane" size="2 2 0.1" material="floor" contype="1" conaffinity="1"/>

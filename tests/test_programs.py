@@ -13,7 +13,7 @@ import pytest
 from soiam_jax import experiment, programs, protocols
 from soiam_jax.world import env
 
-SCENES = pathlib.Path(__file__).resolve().parent.parent / "scenes"
+SCENES = pathlib.Path(__file__).resolve().parent.parent / "soiam_jax" / "scenes"
 
 
 def _moved_blocks(tmp_path) -> pathlib.Path:

@@ -2,6 +2,7 @@
 killed and resumed, gives the rows of one device running the seeds one per call."""
 
 import csv
+import dataclasses
 import importlib.util
 import json
 import signal
@@ -38,8 +39,12 @@ def _rows(out):
 @pytest.mark.parametrize("args, message", [
     (["--seeds", "0"], "--seeds must be at least 1"),
     (["--scene", "no_such_arena"], "scene 'no_such_arena' not found"),
-    (["--set", "colour=blue"], "expected group.field=value with group one of"),
+    (["--set", "colour=blue"], "expected group.field=value"),
     (["--set", "sigma=2"], "did you mean nav.sigma"),
+    (["--set", "nav.foo=1"], "nav has no field 'foo'"),
+    (["--set", "nav.sigm=3"], "did you mean nav.sigma"),
+    (["--set", "eval.belief=true"], "or repeat.belief?"),
+    (["--set", "colour.red=1"], "no config group 'colour'"),
     (["--protocol", "exp2"], "learns in 2 phases, the sweep in one"),
     (["--protocol", "exp9"], "unknown protocol 'exp9'"),
     (["--set", "explore.moves=many"], "explore.moves needs a int"),
@@ -56,6 +61,22 @@ def test_bad_arguments_fail_in_one_line_before_compiling(tmp_path, capsys, sweep
     assert len(lines) == 1 and message in lines[0], err
     assert time.time() - t0 < 20  # no compilation happened
     assert not (tmp_path / "run" / "config.json").exists()
+
+
+def test_print_config_lists_every_field_with_its_value_and_help(tmp_path, capsys, sweep_script):
+    """`--print-config` prints the run's config, one `group.field = value  # help` a line,
+    with the default beside every changed field, and runs nothing."""
+    from soiam_jax import protocols
+    from soiam_jax.config import GROUPS, Config
+
+    assert sweep_script.main(["--print-config", "--set", "nav.sigma=2.5", "--out", str(tmp_path / "run")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    fields = [line.split(" = ")[0].strip() for line in lines if " = " in line]
+    assert fields == [f"{g}.{f.name}" for g, kind in GROUPS.items() for f in dataclasses.fields(kind)]
+    sigma = next(line for line in lines if line.strip().startswith("nav.sigma = "))
+    assert sigma.strip().startswith(f"nav.sigma = 2.5  (default {Config().nav.sigma!r})  # "), sigma
+    assert any(line.strip().startswith(f"repeat.belief = {protocols.TOUR.config().repeat.belief!r}") for line in lines)
+    assert not (tmp_path / "run").exists()
 
 
 def test_bad_scene_and_unwritable_out(tmp_path, sweep_cache):
@@ -114,6 +135,42 @@ def test_sharded_killed_sweep_resumes_to_the_rows_of_one_device(tmp_path, sweep_
         np.testing.assert_array_equal(getattr(loaded["trace"], name), getattr(again["trace"], name), err_msg=name)
     assert loaded["trace"].strips.shape[1:] == (24, 40) and loaded["trace"].encoder is None
     np.testing.assert_allclose(np.asarray(loaded["trace"].poses[0, :2]), [0.0, 0.0], atol=0.03)
+
+
+def test_resume_runs_again_every_damaged_chunk_and_times_the_whole_sweep(tmp_path, sweep_cache, tiny_sweep):
+    """A finished tiny sweep with chunk 1's checkpoint truncated and chunk 2's rows cut
+    short: `--resume` names both, runs them again (their programs loaded from the cache),
+    and gives the rows, checkpoints and per-task table of the intact run; results.json's
+    running time is the whole sweep's (every chunk's)."""
+    import shutil
+
+    from soiam_jax import checkpoint
+
+    damaged = tmp_path / "damaged"
+    shutil.copytree(tiny_sweep, damaged)
+    step = damaged / "checkpoints" / "1"
+    biggest = max((p for p in step.rglob("*") if p.is_file()), key=lambda p: p.stat().st_size)
+    biggest.write_bytes(biggest.read_bytes()[: biggest.stat().st_size // 2])
+    rows_file = damaged / "chunks" / "00002.json"
+    rows_file.write_text(rows_file.read_text()[:40])
+    assert checkpoint.chunk_problem(damaged, 1) and "truncated" in checkpoint.chunk_problem(damaged, 1)
+    assert checkpoint.chunk_problem(damaged, 0) is None
+    (damaged / "results.json").unlink()
+
+    resumed = subprocess.run(SWEEP + ["--resume", str(damaged), "--no-progress"], capture_output=True, text=True,
+                             env=sweep_env(sweep_cache), timeout=900)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    said = [line for line in resumed.stdout.splitlines() if "is run again" in line]
+    assert len(said) == 2 and "chunk 1 " in said[0] and "truncated" in said[0] and "chunk 2 " in said[1], resumed.stdout
+    assert _rows(damaged) == _rows(tiny_sweep)
+    results = json.loads((damaged / "results.json").read_text())
+    intact = json.loads((tiny_sweep / "results.json").read_text())
+    assert results["per_task"] == intact["per_task"]
+    assert all(checkpoint.chunk_problem(damaged, i) is None for i in range(TINY_SEEDS))
+    chunks = sum(json.loads((damaged / "chunks" / f"{i:05d}.json").read_text())["seconds"] for i in range(TINY_SEEDS))
+    assert results["timing"]["run_s"] == pytest.approx(chunks) and results["timing"]["this_process_run_s"] < chunks
+    np.testing.assert_array_equal(checkpoint.load(damaged, seed=1)["trace"].strips,
+                                  checkpoint.load(tiny_sweep, seed=1)["trace"].strips)
 
 
 def test_a_second_run_loads_its_programs_and_gives_the_same_rows(tmp_path, sweep_cache, tiny_sweep):

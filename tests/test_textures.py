@@ -12,7 +12,7 @@ import pytest
 Image = pytest.importorskip("PIL.Image")
 
 REPO = Path(__file__).resolve().parent.parent
-TEX = REPO / "scenes" / "textures"
+TEX = REPO / "soiam_jax" / "scenes" / "textures"
 SCRIPT = REPO / "scripts" / "make_textures.py"
 
 

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
+from soiam_jax.world.mjx_import import mjx
 
 
 Array = jax.Array

@@ -16,12 +16,12 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
+from soiam_jax.world.mjx_import import mjx
 
 from soiam_jax.world import camera, routes
 
 Array = jax.Array
-SCENES = pathlib.Path(__file__).resolve().parent.parent.parent / "scenes"
+SCENES = pathlib.Path(__file__).resolve().parent.parent / "scenes"  # package data: soiam_jax/scenes
 MAX_WHEEL_SPEED = 6.28  # rad/s, the e-puck's
 
 

@@ -43,7 +43,7 @@ SITE_CLEARANCE = 0.06  # a place's distance to every wall and box
 GAP = 0.12  # free space between any two boxes (the robot is 0.074 m wide)
 SPAWN_APART = 0.25  # the spawn's distance to every place: no task starts at its goal
 GRID = 0.01  # m, the reachability grid
-EPUCK = pathlib.Path(__file__).resolve().parent.parent.parent / "scenes" / "epuck.xml"
+EPUCK = pathlib.Path(__file__).resolve().parent.parent / "scenes" / "epuck.xml"
 _SALT = 0xA2E7  # keeps layout streams apart from poster streams
 _TRIES = 64  # layout draws per stream before the next stream of the key
 
