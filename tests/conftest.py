@@ -31,16 +31,30 @@ def _tier(item) -> int:
 SAME_WORKER = {"test_notebooks.py": "test_sweep.py"}
 
 
+# Seconds a worker spends on a group with an empty cache (fresh-clone CI, 2026-12-25): groups
+# are handed out longest first, so that no long group starts late and ends the run alone.
+GROUP_SECONDS = {"test_statistical_navigators.py": 480, "test_sweep.py": 400, "test_policies.py": 200,
+                 "test_statistical_exp2.py": 130, "test_statistical_tour.py": 125, "test_memory_reference.py": 110,
+                 "test_repeat.py": 100, "test_learned_features.py": 80, "test_experiments.py": 70,
+                 "test_registry.py": 65, "test_env.py": 60, "test_programs.py": 60}
+
+
 def pytest_collection_modifyitems(config, items):
     """Mark the integration files, send each file to one worker (`--dist loadgroup`, one
-    group per file or per set of files in `SAME_WORKER`), then run the longest tiers first:
-    the statistical files start at once instead of ending the run alone."""
+    group per file or per set of files in `SAME_WORKER`), then order the groups longest
+    first (`GROUP_SECONDS`; the rest by tier, statistical first): the long ones start at
+    once instead of ending the run alone."""
     for item in items:
         name = os.path.basename(str(item.fspath))
         if item.get_closest_marker("statistical") is None and name in INTEGRATION:
             item.add_marker(pytest.mark.integration)
         item.add_marker(pytest.mark.xdist_group(SAME_WORKER.get(name, name)))
-    items.sort(key=_tier)  # stable: each file's tests keep their order
+
+    def order(item):
+        group = SAME_WORKER.get(os.path.basename(str(item.fspath)), os.path.basename(str(item.fspath)))
+        return -GROUP_SECONDS.get(group, 0), _tier(item)
+
+    items.sort(key=order)  # stable: each file's tests keep their order
 
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -292,3 +292,18 @@ def test_the_headline_says_not_run_for_a_navigator_missing_from_phases_json(tmp_
                                                       "navigators": phase}))
     text = "\n".join(markdown.navigators_headline(tmp_path / "ablation.json", tmp_path / "phases.json"))
     assert "| no path | not run | 4/4 = 100.0 %" in text and "| reached (one run, Fig. 14) | not run | 4/4" in text
+
+
+def test_the_report_says_whose_seeds_it_ran(script):
+    """The report's header names the split and its seed range (the test split's unless
+    told), and a run saved before the split as the train seeds it was; --split takes only
+    the declared splits."""
+    from soiam_jax import splits
+
+    assert markdown._seeds_of({"seeds": 32, "split": "test", "first_seed": splits.TEST.seed(0)}) == \
+        f"the test split's seeds {splits.TEST.seed(0)}-{splits.TEST.seed(31)} (held out: no setting was chosen on them)"
+    assert "tuned on" in markdown._seeds_of({"seeds": 4, "split": "train", "first_seed": 0})
+    assert "train seeds" in markdown._seeds_of({"seeds": 32})
+    assert script.parse([]).split == "test"
+    with pytest.raises(SystemExit):
+        script.parse(["--split", "validation"])
