@@ -173,6 +173,25 @@ def test_resume_runs_again_every_damaged_chunk_and_times_the_whole_sweep(tmp_pat
                                   checkpoint.load(tiny_sweep, seed=1)["trace"].strips)
 
 
+def test_ctrl_c_says_how_to_resume_and_runs_go_under_the_current_directory(tmp_path, sweep_cache, tiny_sweep):
+    """The tiny sweep started without --out from another directory, interrupted (SIGINT)
+    after its first chunk: exit 130, no traceback, a line naming the run and the command
+    that resumes it; the run lies under that directory's runs/; and mujoco-mjx's probe for
+    its optional Warp backend printed nothing."""
+    proc = subprocess.Popen(SWEEP + TINY + ["--seeds", "8", "--chunk", "1"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=sweep_env(sweep_cache))
+    deadline = time.time() + 600
+    while not list(tmp_path.glob("runs/*/chunks/00000.json")) and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=300)
+    (run,) = (tmp_path / "runs").iterdir()
+    assert not (run / "results.json").exists(), "the sweep finished before it could be interrupted"
+    assert proc.returncode == 130, err[-3000:]
+    assert "Traceback" not in err and f"python scripts/sweep.py --resume {run}" in err, err[-3000:]
+    assert "Failed to import" not in out + err
+
+
 def test_a_second_run_loads_its_programs_and_gives_the_same_rows(tmp_path, sweep_cache, tiny_sweep):
     """The tiny sweep again in a new process: both stages come from the export cache (no
     tracing), XLA's executables from its persistent cache, and every row is the first run's."""

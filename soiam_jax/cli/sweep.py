@@ -131,8 +131,9 @@ def main(argv=None) -> int:
         from soiam_jax import checkpoint
 
         saved = len(checkpoint.completed_chunks(out)) if (out / "config.json").exists() else 0
+        command = "soiam-sweep" if os.path.basename(sys.argv[0]) == "soiam-sweep" else "python scripts/sweep.py"
         print(f"\ninterrupted: {saved} chunk(s) of seeds are saved in {out}; finish the sweep with\n"
-              f"  python scripts/sweep.py --resume {out}", file=sys.stderr)
+              f"  {command} --resume {out}", file=sys.stderr)
         return 130
     t = results["timing"]
     print(results["table"])
