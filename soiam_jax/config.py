@@ -214,6 +214,7 @@ class RepeatConfig:
     belief_ratio: float = 0.5  # ... the expected view is kept to while its belief is at least this × the likeliest one's
     belief_cost: float = 10.0  # ... a plan may start at a view e times less likely for this many moves more
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
+    belief_arrive_spot: bool = False  # ... counted on the goal's spot (its views at every heading, `repeat.goal_spot`), not the goal views alone
     belief_reach: float = 1.0  # ... a plan may start at an unlikely view (when no likely one leads on) while its belief is within belief_floor^this of the likeliest
     belief_drive_sigma: float = 0.2  # ... a recorded move is followed as far as its mean wheel speed is within this of the move made
     belief_turn_sigma: float = 0.2  # ... and its turn within this (rad)
@@ -222,6 +223,7 @@ class RepeatConfig:
     belief_outlier: float = float("inf")  # ... an image matched worse than this × the map's scale says no more against a view
     belief_random: float = 0.0  # ... the share of images that say nothing: one image weighs against a view at most 1/this times
     verify_arrival: float = 0.0  # > 0: an arrival whose image matches the goal worse than this × the map's scale is checked from another view of the spot first
+    verify_once: bool = False  # with verify_arrival: a failed check is not made again before the robot drives; the belief decides the next arrival there
 
     def __post_init__(self):
         problems = _check(self, positive=("candidate_ratio", "recognise", "goal_accept", "belief_temperature",

@@ -150,6 +150,29 @@ def test_arrival_needs_the_belief_on_the_goal_else_the_robot_looks_around():
                                        np.asarray(repeat.turn_action(jnp.float32(nav.search_turn))), atol=1e-6)
 
 
+def test_belief_arrive_spot_counts_the_belief_on_the_goals_spot_at_any_heading():
+    """Goal view 5; view 4 is its spot's other heading (the recorded turn 4 -> 5). Views 4 and
+    5 look alike, and the belief is split between them: on the goal's views alone it holds
+    half, short of `belief_arrive` 0.6, so the robot looks around; on the goal's spot
+    (`belief_arrive_spot`) it holds all and the robot arrives. Split instead with view 0, a
+    look-alike on another spot, the belief on the goal's spot is half and it looks around."""
+    from test_repeat import _spot_exploration
+
+    move_from, actions = _spot_exploration()
+    goal = jnp.zeros(9, bool).at[5].set(True)
+    for other, on_spot, outcome in ((4, False, repeat.RUNNING), (4, True, repeat.REACHED), (0, True, repeat.RUNNING)):
+        strips = np.random.default_rng(4).random((9, 24, 40), dtype=np.float32)
+        strips[other] = strips[5]
+        vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+        assert set(np.flatnonzero(np.asarray(repeat.goal_spot(vm, goal)))) == {4, 5}
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, belief=belief.BeliefModel(),
+                                     belief_arrive=0.6, belief_arrive_spot=on_spot, min_correction=float("inf"))
+        split = jnp.zeros(9).at[other].set(0.5).at[5].set(0.5)
+        carry = dataclasses.replace(nav.init(jax.random.key(0)), belief=split, moves=jnp.int32(1))
+        carry, _ = nav.decide(carry, jnp.asarray(strips[5]))
+        assert int(carry.outcome) == outcome, (other, on_spot)
+
+
 def test_leg_end_spots_and_goals_that_prefer_them():
     """Leg 1 (views 0-6) ends after its last drive at view 6; leg 2 (7-8) ends on its spot,
     turned at from view 7. A goal image a little nearer view 3 than view 6 (a leg's end)

@@ -34,7 +34,7 @@ def test_every_field_has_one_legacy_name_and_round_trips_through_json():
     new = {"nav.navigator", "explore.guide_face_place", "explore.guide_dock", "explore.guide_leg_fit",
            "nav.moves_fit", "eval.spawn_jitter", "repeat.goal_sweep", "repeat.arrive_entered",
            "repeat.approach", "repeat.approach_drives", "repeat.goal_stops", "repeat.goal_spot", "repeat.goal_named",
-           "repeat.goal_unique", "repeat.join_starts", "repeat.goal_facing", "repeat.verify_arrival"}  # fields no earlier version had under another name
+           "repeat.goal_unique", "repeat.join_starts", "repeat.goal_facing", "repeat.verify_arrival", "repeat.verify_once"}  # fields no earlier version had under another name
     new |= {f"repeat.{f.name}" for f in dataclasses.fields(GROUPS["repeat"]) if f.name.startswith("belief")}
     assert set(LEGACY_NAMES.values()) == dotted - new  # every field an earlier version wrote maps to one field
     config = protocols.EXP4.config("quick", ["nav.sigma=2.5"])

@@ -599,3 +599,29 @@ def test_verify_arrival_checks_a_doubtful_arrival_from_another_view_of_the_goals
     assert int(elsewhere.verified) == 0
     elsewhere, _ = nav.decide(elsewhere, jnp.asarray(rough))
     assert int(elsewhere.outcome) == repeat.RUNNING
+
+
+def test_verify_once_does_not_check_again_where_a_check_failed_before_a_drive():
+    """The check of `test_verify_arrival_...` fails (the check view is not seen). By default
+    the next rough image of the goal is checked again, the same turn to the same view; with
+    `verify_once` it is not: the robot has looked once from this spot, and arrives."""
+    move_from, actions = _spot_exploration()
+    strips = np.random.default_rng(11).random((9, 24, 40), dtype=np.float32)
+    vm = viewmap.build(jnp.asarray(strips), jnp.asarray(move_from), jnp.asarray(actions), spots=True)
+    goal = jnp.zeros(9, bool).at[5].set(True)
+    rough = jnp.asarray(0.7 * strips[5] + 0.3 * strips[8])
+    for once, checks_again in ((False, True), (True, False)):
+        nav = repeat.RepeatNavigator(view_map=vm, goal=goal, max_moves=10, verify_arrival=0.2,
+                                     min_correction=float("inf"), verify_once=once)
+        start = dataclasses.replace(nav.init(jax.random.key(0)), expected=jnp.int32(5), acted_at=jnp.int32(4),
+                                    moves=jnp.int32(3))
+        checking, _ = nav.decide(start, rough)
+        assert int(checking.verified) == 1
+        failed, decision = nav.decide(checking, jnp.asarray(strips[0]))  # something else at the check view
+        assert int(failed.verified) == (3 if once else 0) and int(failed.outcome) == repeat.RUNNING
+        assert not bool(repeat.is_drive(decision.action))
+        again, decision = nav.decide(failed, rough)
+        if checks_again:
+            assert (int(again.outcome), int(again.verified), int(again.expected)) == (repeat.RUNNING, 1, 4)
+        else:
+            assert int(again.outcome) == repeat.REACHED

@@ -47,11 +47,17 @@ Built from known pieces (docs/findings.md measures each):
   record): the expected view is also kept to while the belief holds it likely, a robot that
   lost it plans from the likely views (an unlikely view, never at the goal, only when no
   likely one leads there), and it arrives only where `belief_arrive` of the belief is on the
-  goal's views, else it looks around; `verify_arrival` (> 0) checks an arrival whose image
+  goal's views (with `belief_arrive_spot`, on the goal's spot at any heading: the place, which
+  success is, rather than the heading, which the belief follows less surely), else it looks
+  around; `verify_arrival` (> 0) checks an arrival whose image
   matches the goal views worse than that × the map's scale before declaring it: the robot
   turns to another recorded view of the goal's spot and arrives only if the image there
   shows that view as tracking would (within `track_ratio` × scale, or `candidate_ratio` ×
-  the best match): a look-alike place seldom looks alike from a second heading.
+  the best match): a look-alike place seldom looks alike from a second heading;
+  `verify_once` makes one check per stay on a spot: after a failed check the robot does not
+  check again before it drives (a check repeated where it failed sees the same image and
+  would turn the robot to and fro until its moves run out); the belief, which has seen the
+  check's image, decides the next arrival there.
 It reads only its camera and its view map; the goal is a set of views.
 """
 
@@ -117,13 +123,13 @@ class RepeatCarry:
     belief: Array  # [N] float32 the filtered belief over the views (`belief`; uniform while it is off)
     action: Array  # [2] the last move's wheel command (what the belief's motion model follows)
     departed: Array  # bool a drive was made: plans no longer cross the turns between legs' start spins (`ViewMap.start_turns`)
-    verified: Array  # int32 `verify_arrival`: 0 unchecked, 1 turned to the spot's check view, 2 the check view was seen (until a drive)
+    verified: Array  # int32 `verify_arrival`: 0 unchecked, 1 turned to the spot's check view, 2 the check view was seen, 3 it was not (`verify_once`); until a drive
 
 
 @pytree_dataclass(static=("max_moves", "max_shift", "blur", "link_heading", "home_search", "distinctive", "sure_arrival", "sequence",
                           "heading_gate", "confirm_start", "arrive_tracked", "track_absolute", "goal_sweep",
-                          "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive",
-                          "verify_arrival"))
+                          "arrive_entered", "approach", "approach_drives", "belief_ratio", "belief_cost", "belief_arrive", "belief_arrive_spot",
+                          "verify_arrival", "verify_once"))
 class RepeatNavigator:
     """Teach and repeat over `view_map` to the goal views `goal` [N] bool."""
 
@@ -156,8 +162,10 @@ class RepeatNavigator:
     belief_ratio: float = 0.5  # ... the robot keeps to the expected view while its belief is at least this × the likeliest one's
     belief_cost: float = 10.0  # ... a plan may start at a less likely view at this many moves per e-fold of belief
     belief_arrive: float = 0.5  # ... arrival needs at least this share of the belief on the goal's views
+    belief_arrive_spot: bool = False  # ... counted on the goal's spot (every heading there), not on the goal views alone
     belief_reach: float = 1.0  # ... an unlikely view may start a plan while its belief is within floor^this of the likeliest
     verify_arrival: float = 0.0  # > 0: an arrival whose image matches the goal worse than this × scale is checked from a second heading first
+    verify_once: bool = False  # ... a check that failed is not made again before a drive: the belief, which saw it, decides
 
     def init(self, key: Array) -> RepeatCarry:
         """Running, nothing expected or failed yet, every view a candidate, the heading unknown."""
@@ -191,7 +199,8 @@ class RepeatNavigator:
         tracking = (expected >= 0) & ((d_expected <= self.track_ratio * vm.scale) | relative)
         verified = carry.verified
         if self.verify_arrival > 0:  # turned to the goal spot's check view: did the image itself show it?
-            verified = jnp.where(verified == 1, jnp.where(tracking, 2, 0), verified)  # (the belief's say comes below)
+            failed_check = 3 if self.verify_once else 0  # `verify_once`: not checked again before a drive
+            verified = jnp.where(verified == 1, jnp.where(tracking, 2, failed_check), verified)  # (the belief's say comes below)
         posterior = carry.belief
         if self.belief is not None:  # the views the moves and images so far make likely, not this image alone
             zone = goal_zone(vm, self.goal)
@@ -287,7 +296,10 @@ class RepeatNavigator:
             jumped = believed_goal & ~tracking & ~expected_goal
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~jumped)
         if self.belief is not None:  # arrive only where the belief is sure of the goal; else look around
-            unsure = jnp.sum(jnp.where(zone, posterior, 0.0)) < self.belief_arrive
+            # The belief follows headings less surely than places: on the goal's spot, turned by its
+            # recorded turns, it spreads over the spot's views while the image shows the goal view.
+            where = goal_spot(vm, self.goal) | zone if self.belief_arrive_spot else zone
+            unsure = jnp.sum(jnp.where(where, posterior, 0.0)) < self.belief_arrive
             at_goal_plan = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~(at_goal_plan & unsure))
         # A link is no move: the robot is already at the linked view, so it goes on from there.
@@ -322,7 +334,7 @@ class RepeatNavigator:
         if self.verify_arrival > 0:  # a doubtful arrival: turn to another view of the goal's spot and look
             check_view, check_action, has_check = verify_turn(vm, self.goal, here)
             doubtful = jnp.min(jnp.where(self.goal, dmin, jnp.inf)) > self.verify_arrival * vm.scale
-            checking = running & at_goal & ~off_map & doubtful & has_check & (verified != 2)
+            checking = running & at_goal & ~off_map & doubtful & has_check & (verified == 0)
             at_goal = at_goal & ~checking
             action = jnp.where(checking, check_action, action)
         outcome = jnp.where(running & off_map, LOST, outcome)

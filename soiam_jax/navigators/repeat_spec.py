@@ -88,8 +88,8 @@ def make(config, view_map: viewmap.ViewMap, goal_mask: Array) -> RepeatNavigator
                            confirm_start=r.confirm_start, arrive_tracked=r.arrive_tracked,
                            track_absolute=r.track_absolute, goal_sweep=r.goal_sweep, arrive_entered=r.arrive_entered,
                            approach=r.approach, approach_drives=r.approach_drives,
-                           belief=belief_model(r) if r.belief else None, belief_ratio=r.belief_ratio, belief_cost=r.belief_cost, belief_arrive=r.belief_arrive, belief_reach=r.belief_reach,
-                           verify_arrival=r.verify_arrival,
+                           belief=belief_model(r) if r.belief else None, belief_ratio=r.belief_ratio, belief_cost=r.belief_cost, belief_arrive=r.belief_arrive, belief_arrive_spot=r.belief_arrive_spot, belief_reach=r.belief_reach,
+                           verify_arrival=r.verify_arrival, verify_once=r.verify_once,
                            min_correction=float(repeat.RAD_PER_PX * 0.75) if r.correct_heading else float("inf"),
                            budget=task_budget(config.nav.moves, config.nav.moves_fit, view_map.leg_moves))
 

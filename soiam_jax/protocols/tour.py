@@ -11,7 +11,8 @@ end matches it nearly as well: two places that look alike); it keeps
 a belief over its views from move to move (`navigators.belief`) and declares arrival only
 at a goal view it reached as planned, on the goal's spot entered by a move the plan
 expected to end there (or one recorded move early: a drive that slipped), with the belief
-on the goal.
+on the goal's spot (at any heading there); a doubtful arrival (an image that matches the
+goal worse than 0.6 × the map's scale) is first checked from another view of the spot.
 The paper's navigator on the same tour takes its best options (Exp 4's).
 """
 
@@ -27,6 +28,7 @@ TOUR = Protocol(
               "memory.train_centre": True, "nav.navigator": "repeat", "nav.moves": 40, "paper.hypotheses": 4,
               "paper.failure_penalty": 10.0, "repeat.arrive_tracked": True, "repeat.arrive_entered": True,
               "repeat.belief": True, "repeat.goal_unique": 1.05, "repeat.goal_facing": 0.5, "repeat.verify_arrival": 0.6,
+              "repeat.belief_arrive_spot": True,
               "world.action_noise": 0.05, "eval.spawn_jitter": 0.05},  # wheel slip, and tasks not from the teaching's spot
     quick={"eval.queries_per_place": 2},
     guide_legs={"full": 0, "quick": 0},  # 0: one leg per place of the scene
