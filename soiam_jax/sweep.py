@@ -352,7 +352,8 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
                "split": meta.get("split", "train"), "first_seed": meta.get("first_seed", 0),
                "versions": versions(), "device": device_info(), "timing": timing,
                "summary": {k: {"value": v[0], "low": v[1], "high": v[2]} for k, v in summary.items()},
-               "per_task": per_task, "per_seed": rows}
+               "per_task": per_task, "per_seed": rows,
+               "summary_map_seed": None if example is None else example["seed"]}  # whose map summary.png draws
     _atomic_json(out / "results.json", results)
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -28,7 +28,7 @@ def _tier(item) -> int:
 
 
 # Files that run on one worker, so that they share one tiny sweep (`tiny_sweep`).
-SAME_WORKER = {"test_notebooks.py": "test_sweep.py"}
+SAME_WORKER = {"test_notebooks.py": "test_sweep.py", "test_packaging.py": "test_sweep.py"}  # the tiny sweep, run once
 
 
 # Seconds a worker spends on a group with an empty cache (fresh-clone CI, 2026-12-25): groups

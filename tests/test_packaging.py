@@ -1,16 +1,21 @@
 """The package installs like a library: a wheel built from the sources holds the scenes
 (arenas, robot, textures) and the `soiam-sweep` command, and a plain (non-editable)
-install of it loads an arena with no clone of the repository in sight."""
+install of it loads an arena with no clone of the repository in sight; installed into a
+fresh virtual environment, its `soiam-sweep` gives the tiny sweep's rows."""
 
 import configparser
+import csv
 import os
 import pathlib
 import shutil
 import subprocess
 import sys
+import venv
 import zipfile
 
 import pytest
+
+from conftest import TINY, TINY_SEEDS, sweep_env
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -66,3 +71,33 @@ def test_a_plain_install_loads_an_arena_and_answers_help(wheel, tmp_path):
                              "from soiam_jax.cli.sweep import main; main(['--help'])", str(target)],
                             capture_output=True, text=True, cwd=tmp_path, env=env_vars, timeout=300)
     assert helped.returncode == 0 and "--print-config" in helped.stdout, helped.stderr[-2000:]
+
+
+def test_a_fresh_environment_with_the_wheel_runs_the_tiny_sweep_as_the_clone_does(wheel, tiny_sweep, sweep_cache,
+                                                                                tmp_path):
+    """A new virtual environment outside the checkout, the wheel installed into it (its
+    dependencies are this environment's packages, reached by a path file: no editable
+    soiam_jax among them), and its own `soiam-sweep` run from elsewhere: the rows equal the
+    clone's tiny sweep, row by row."""
+    fresh = tmp_path / "venv"
+    venv.create(fresh, with_pip=False)
+    python = fresh / "bin" / "python"
+    (site,) = (fresh / "lib").glob("python*/site-packages")
+    (site / "dependencies.pth").write_text("\n".join(p for p in sys.path if p.endswith("site-packages")) + "\n")
+    done = subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q",
+                           str(wheel)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    where = subprocess.run([str(python), "-c", "import soiam_jax; print(soiam_jax.__file__)"], capture_output=True,
+                           text=True, cwd=tmp_path, timeout=120)
+    assert where.stdout.strip().startswith(str(site)), where.stdout + where.stderr
+    out = tmp_path / "run"
+    ran = subprocess.run([str(fresh / "bin" / "soiam-sweep"), *TINY, "--seeds", str(TINY_SEEDS), "--chunk", "1",
+                          "--out", str(out)], capture_output=True, text=True, cwd=tmp_path,
+                         env=sweep_env(sweep_cache), timeout=900)
+    assert ran.returncode == 0, ran.stderr[-3000:]
+
+    def rows(run):
+        with open(run / "results.csv") as f:
+            return [{k: v for k, v in r.items() if k != "seconds"} for r in csv.DictReader(f)]
+
+    assert rows(out) == rows(tiny_sweep) and len(rows(out)) == TINY_SEEDS

@@ -166,6 +166,8 @@ def test_resume_runs_again_every_damaged_chunk_and_times_the_whole_sweep(tmp_pat
     results = json.loads((damaged / "results.json").read_text())
     intact = json.loads((tiny_sweep / "results.json").read_text())
     assert results["per_task"] == intact["per_task"]
+    # The resumed process ran seeds 1 and 2 first; the summary still draws seed 0's map, from its checkpoint.
+    assert results["summary_map_seed"] == intact["summary_map_seed"] == 0
     assert all(checkpoint.chunk_problem(damaged, i) is None for i in range(TINY_SEEDS))
     chunks = sum(json.loads((damaged / "chunks" / f"{i:05d}.json").read_text())["seconds"] for i in range(TINY_SEEDS))
     assert results["timing"]["run_s"] == pytest.approx(chunks) and results["timing"]["this_process_run_s"] < chunks
