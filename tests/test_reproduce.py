@@ -98,6 +98,9 @@ def test_the_report_compares_the_navigators_from_ablation_json(tmp_path):
             _ablation_row("  without smoothing", 6, 8, [0.75, 0.409, 0.929], 0.7, [0, 6, 0, 0, 2]),
             _ablation_row("random walk, oracle stop", 1, 8, [0.125, 0.022, 0.471], float("nan"), [])]
     path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)", "rows": {"exp4": rows}}))
+    assert "ran on train seeds" in "\n".join(markdown.navigators_markdown(path))  # says no split: a tuning run
+    path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)", "rows": {"exp4": rows},
+                                "split": "test"}))
     text = "\n".join(markdown.navigators_markdown(path))
     assert "### Experiment 4: rooms by name after a guided tour (`exp4`)" in text
     assert f"- the paper: {protocols.EXP4.paper['exp4']}" in text
@@ -140,12 +143,15 @@ def test_the_headline_puts_both_navigators_side_by_side(tmp_path):
             _ablation_row("random walk, oracle stop", 1, 8, [0.125, 0.022, 0.471], float("nan"), [])]
     ablation_path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)",
                                          "about": {"tour": "2 seeds on a test"}, "rows": {"tour": rows}}))
+    assert "`ablation.json` beside results.json ran on train seeds" in "\n".join(markdown.navigators_headline(ablation_path, phases_path))
+    ablation_path.write_text(json.dumps({"seeds": 2, "seed": 0, "device": "1 x cpu (cpu)", "split": "test",
+                                         "about": {"tour": "2 seeds on a test"}, "rows": {"tour": rows}}))
     phase = {"repeat": {"phases": [_phases_row("exp2_phase1", 0, 8, {"no_path": 6, "lost": 1, "out_of_moves": 1}, 0.0),
                                    _phases_row("exp2_phase2", 8, 8, {"reached": 8}, 0.9, walk=1)]},
              "paper": {"phases": [_phases_row("exp2_phase1", 0, 8, {"reached": 5, "no_path": 3}, 0.0),
                                   _phases_row("exp2_phase2", 1, 8, {"reached": 4, "lost": 4}, 0.1, walk=1)]}}
     phases_path.write_text(json.dumps({"protocol": "exp2_tour", "seeds": 4, "first": 8, "backend": "cpu",
-                                       "date": "2026-12-18", "navigators": phase}))
+                                       "date": "2026-12-18", "navigators": phase, "split": "test"}))
     text = "\n".join(markdown.navigators_headline(ablation_path, phases_path))
     assert ("| 1 | `tour`: spawn, facing anywhere → each block by its image | — (not one of the paper's experiments) | 3/8 = 37.5 % [13.7, 69.4], SPL 0.25 "
             "| 7/8 = 87.5 % [52.9, 97.8], SPL 0.81 | 1/8 = 12.5 % [2.2, 47.1] |") in text
@@ -289,7 +295,7 @@ def test_the_headline_says_not_run_for_a_navigator_missing_from_phases_json(tmp_
     phase = {"repeat": {"phases": [_phases_row("exp2_phase1", 0, 4, {"no_path": 4}, 0.0),
                                    _phases_row("exp2_phase2", 4, 4, {"reached": 4}, 0.9)]}}
     (tmp_path / "phases.json").write_text(json.dumps({"protocol": "exp2_tour", "seeds": 2, "first": 0, "backend": "cpu",
-                                                      "navigators": phase}))
+                                                      "navigators": phase, "split": "test"}))
     text = "\n".join(markdown.navigators_headline(tmp_path / "ablation.json", tmp_path / "phases.json"))
     assert "| no path | not run | 4/4 = 100.0 %" in text and "| reached (one run, Fig. 14) | not run | 4/4" in text
 

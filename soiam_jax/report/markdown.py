@@ -385,10 +385,22 @@ PAPER_NAVIGATION = {"exp1": "fig12", "exp3": "exp3", "exp4": "exp4"}  # protocol
 PAPER_NAVIGATION_TEXT = {"exp3_tour": "reached (one run of each command shown, Fig. 17)"}  # readings of a paper experiment
 
 
+TRAIN_ONLY = ("Not shown: {name} beside results.json ran on train seeds (a tuning run: `results/ABLATION.md`), "
+              "and this report holds the test split's numbers only.\n")
+
+
+def held_out(saved: dict) -> bool:
+    """Whether a saved ablation or phases run says it ran on the test split (one that says
+    nothing predates the split and ran on train seeds)."""
+    return saved.get("split") == "test"
+
+
 def navigators_markdown(path: pathlib.Path) -> list[str]:
     """The section comparing the navigators, from the ablation.json at `path`; where there is
     none, how to produce it (the ablation runs apart from the reproduction: it takes minutes)."""
     L = ["## Navigators compared: the paper's and the repeat navigator\n"]
+    if path.exists() and not held_out(json.loads(path.read_text())):
+        return L + [TRAIN_ONLY.format(name=f"`{path.name}`")]
     if not path.exists():
         L.append(f"Not run: no `{path.name}` beside results.json. `python scripts/ablate_navigator.py` navigates the "
                  "same memories with the paper's navigator, the repeat navigator and each of its pieces, and writes "
@@ -431,6 +443,10 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
     (`scripts/phases.py --navigators repeat,paper --out results/phases.json`) beside results.json."""
     saved = json.loads(ablation_path.read_text()) if ablation_path.exists() else {"rows": {}}
     phased = json.loads(phases_path.read_text()) if phases_path.exists() else None
+    tuning = [p.name for p, d in ((ablation_path, saved if ablation_path.exists() else None), (phases_path, phased))
+              if d is not None and not held_out(d)]
+    saved = {"rows": {}} if ablation_path.name in tuning else saved
+    phased = None if phases_path.name in tuning else phased
     L = ["## Headline: the paper's navigator and the repeat navigator\n",
          "The paper's experiments, and Experiment 1's room, after a guided exploration, where both navigators "
          "navigate the same memories with the same task keys; true success k/n with its 95 % Wilson interval over "
@@ -455,6 +471,8 @@ def navigators_headline(ablation_path: pathlib.Path, phases_path: pathlib.Path) 
                  f"{_cell(walk, spl=False)} |")
         runs.append(f"`{name}`: {saved.get('about', {}).get(name, 'ablation.json')}")
     if not runs:
+        if tuning:
+            return L[:1] + [TRAIN_ONLY.format(name=" and ".join(f"`{n}`" for n in tuning))]
         return L[:1] + ["Not run: no `ablation.json` or `phases.json` beside results.json "
                         "(`python scripts/ablate_navigator.py`, `python scripts/phases.py`).\n"]
     return L + [""] + [f"- {run}" for run in runs] + [""]
