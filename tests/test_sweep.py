@@ -224,3 +224,40 @@ def test_the_phases_script_fails_in_one_line_before_compiling(capsys, args, mess
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
     assert len(lines) == 1 and message in lines[0], lines
     assert time.time() - t0 < 20
+
+
+def test_the_progress_bar_starts_again_once_compiling_is_done(sweep_script, sweep_cache, tiny_sweep, tmp_path,
+                                                             monkeypatch):
+    """The bar says it compiles, and is reset when compiling is done, before the first seed
+    counts: its rate and time are the running's alone (the compile's are printed apart)."""
+    import tqdm.auto
+
+    events = []
+
+    class Bar:
+        def __init__(self, total, **kwargs):
+            events.append(("open", total))
+
+        def write(self, line):
+            events.append(("write", line))
+
+        def reset(self):
+            events.append(("reset",))
+
+        def update(self, n):
+            events.append(("update", n))
+
+        def set_postfix(self, **kwargs):
+            pass
+
+        def close(self):
+            events.append(("close",))
+
+    monkeypatch.setenv("SOIAM_JAX_CACHE", str(sweep_cache))
+    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
+    quiet = [a for a in TINY if a != "--no-progress"]
+    assert sweep_script.main(quiet + ["--seeds", "2", "--chunk", "1", "--out", str(tmp_path / "run")]) == 0
+    kinds = [e[0] for e in events]
+    assert kinds[0] == "open" and events[0][1] == 2 and kinds[-1] == "close"
+    assert kinds.index("reset") > max(i for i, e in enumerate(events) if e[0] == "write" and "compil" in e[1].lower())
+    assert kinds.index("reset") < kinds.index("update") and kinds.count("update") == 2
