@@ -189,7 +189,7 @@ def summarize(arenas: list[dict]) -> dict:
     for k in ("success", "false_arrival", "stopped_near"):
         v = flat(k)
         out[k] = dict(zip(("value", "low", "high"), stats.wilson(int(v.sum()), v.size)))
-    out["spl"] = dict(zip(("value", "low", "high"), stats.mean_interval(flat("spl"))))
+    out["spl"] = dict(zip(("value", "low", "high"), stats.mean_interval(flat("spl"), bounds=(0.0, 1.0))))
     per_arena = np.sort([np.mean(a["success"]) for a in arenas])
     tenth = max(1, int(np.ceil(len(per_arena) / 10)))
     out["worst_tenth_success"] = float(np.mean(per_arena[:tenth]))

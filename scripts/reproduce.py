@@ -6,7 +6,7 @@
     python scripts/reproduce.py --set nav.moves=30          # any config field (soiam_jax.config), every experiment
 
 Writes into --out (default results/): REPORT.md (the paper's numbers and ours side by side,
-with 95 % intervals: Wilson for rates, mean +- 1.96 s.e. over seeds for counts), results.json
+with 95 % intervals: Wilson for rates, mean +- Student's t s.e. over seeds for counts), results.json
 (every number of the report, per-seed rows, configs, versions, timings), figures (*.png) and one
 navigation episode per experiment as an animated GIF.
 

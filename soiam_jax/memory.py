@@ -3,7 +3,7 @@
 The memory is a graph of nodes stored in padded arrays of static shape: a node keeps its
 slot until it is deleted (slots are stable, nothing is re-indexed) and a cluster is a
 connected component of the node graph. `step` applies one input by the rules of Sec. 4.1
-with the resolutions of DESIGN.md:
+with the resolutions of docs/design.md:
 
   step 1   an empty memory (fewer than two nodes) simply inserts
   step 3   s1, s2 = nearest and second-nearest live node (Eq. 1-2 print arg max; nearest

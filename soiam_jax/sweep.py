@@ -32,6 +32,12 @@ from soiam_jax.world import env
 RATES = ("success", "false_arrival", "stopped_near", "baseline_success", "path_found", "goal_visited")  # pooled over seeds x tasks: Wilson
 MEANS = ("spl", "recall_at_1", "place_clusters", "place_nodes", "action_clusters", "associations",
          "map_edges", "map_precision", "map_recall", "moves", "replans", "goal_coverage")
+FRACTIONS = ("spl", "recall_at_1", "map_precision", "map_recall", "goal_coverage")  # in [0, 1]; the rest are counts
+
+
+def bounds_of(name: str) -> tuple[float, float]:
+    """The range a mean measure lies in, to which its interval is clipped."""
+    return (0.0, 1.0) if name in FRACTIONS else (0.0, math.inf)
 
 
 def versions() -> dict:
@@ -108,7 +114,7 @@ def summarize_tasks(tasks: list[str], values: dict) -> list[dict]:
                 continue
             v = stats.wilson(int(col[name].sum()), col[name].size)
             entry[name] = {"value": v[0], "low": v[1], "high": v[2], "count": int(col[name].sum())}
-        v = stats.mean_interval(col["spl"].tolist())
+        v = stats.mean_interval(col["spl"].tolist(), bounds=bounds_of("spl"))
         entry["spl"] = {"value": v[0], "low": v[1], "high": v[2]}
         out.append(entry)
     return out
@@ -127,7 +133,7 @@ def format_tasks(per_task: list[dict]) -> str:
 
 def summarize(rows: list[dict]) -> dict:
     """metric -> (value, low, high): Wilson intervals for rates pooled over seeds x tasks,
-    mean ± 1.96 s.e. over seeds for the rest."""
+    mean ± Student's t s.e. over seeds for the rest, clipped to each measure's range."""
     out = {}
     trials = sum(r["tasks"] for r in rows)
     for name, key in (("success", "successes"), ("false_arrival", "false_arrivals"), ("stopped_near", "stopped_nears"),
@@ -137,7 +143,7 @@ def summarize(rows: list[dict]) -> dict:
             out[name] = stats.wilson(sum(r[key] for r in rows), trials)
     for name in MEANS:
         if all(name in r for r in rows):
-            out[name] = stats.mean_interval([r[name] for r in rows])
+            out[name] = stats.mean_interval([r[name] for r in rows], bounds=bounds_of(name))
     return out
 
 
@@ -359,7 +365,7 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    results["plots"] = plots(out, rows, example)
+    results["plots"] = plots(out, rows, example, navigator=config.nav.navigator, per_task=per_task)
     results["table"] = format_summary(summary, len(rows), rows[0]["tasks"])
     if per_task is not None:
         results["table"] += "\n\n" + format_tasks(per_task)
@@ -378,30 +384,56 @@ def _example(out: pathlib.Path, config, seed: int) -> dict | None:
             "positions": _cluster_positions(loaded["state"], loaded["trace"], config.memory.place_unit)}
 
 
-def plots(out: pathlib.Path, rows: list[dict], example: dict | None) -> list[str]:
-    """success per seed, the distribution of clusters, one learned map (if matplotlib)."""
+def plots(out: pathlib.Path, rows: list[dict], example: dict | None, navigator: str = "paper",
+          per_task: list[dict] | None = None) -> list[str]:
+    """summary.png (if matplotlib): `summary_figure`."""
     try:
-        from matplotlib.figure import Figure
+        import matplotlib  # noqa: F401
     except ImportError:
         return []
+    fig = summary_figure(rows, example, navigator, per_task)
+    fig.savefig(out / "summary.png", dpi=110)
+    return [str(out / "summary.png")]
+
+
+def summary_figure(rows: list[dict], example: dict | None, navigator: str = "paper", per_task: list[dict] | None = None):
+    """Success per seed and per task (95 % intervals) of the navigator that ran, against the
+    random walk; image clusters per seed; one seed's learned SOIAM map at true positions."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
     from soiam_jax import plot
 
-    written = []
-    fig = Figure(figsize=(11, 3.4))
-    ax1, ax2, ax3 = fig.subplots(1, 3)
+    fig = Figure(figsize=(14.5, 3.4))
+    ax1, ax4, ax2, ax3 = fig.subplots(1, 4)
     seeds = [r["seed"] for r in rows]
-    ax1.bar(seeds, [r["success_rate"] for r in rows], color="tab:blue", label="SOIAM navigator")
+    label = f"{navigator} navigator"
+    ax1.bar(seeds, [r["success_rate"] for r in rows], color="tab:blue", label=label)
     ax1.plot(seeds, [r["baseline_success_rate"] for r in rows], "k.", label="random walk")
     ax1.set(xlabel="seed", ylabel="success rate", ylim=(0, 1.05), title="success per seed")
-    ax1.legend(fontsize=7, frameon=False)
+    ax1.legend(fontsize=7, frameon=False, loc="lower left")
+    if per_task:
+        names = [e["task"] for e in per_task]
+        at = np.arange(len(names))
+        for what, shift, colour, name in (("success", -0.2, "tab:blue", label), ("baseline_success", 0.2, "k", "random walk")):
+            if not all(what in e for e in per_task):
+                continue
+            value = np.array([e[what]["value"] for e in per_task])
+            error = np.array([[e[what]["value"] - e[what]["low"], e[what]["high"] - e[what]["value"]] for e in per_task]).T
+            ax4.bar(at + shift, value, width=0.4, color=colour, yerr=error, capsize=2, label=name, alpha=0.85)
+        ax4.set_xticks(at, names, rotation=30, ha="right", fontsize=7)
+        ax4.set(ylabel="success (95 % interval)", ylim=(0, 1.05), title="success per task")
+        ax4.legend(fontsize=7, frameon=False)
+    else:
+        ax4.axis("off")
     ax2.hist([r["place_clusters"] for r in rows], bins=20, color="tab:gray")
     ax2.set(xlabel="image clusters", ylabel="seeds", title="image clusters per seed")
+    for ax, axis in ((ax1, ax1.xaxis), (ax2, ax2.yaxis)):  # seeds and counts are whole numbers
+        axis.set_major_locator(MaxNLocator(integer=True))
     if example is not None:
         plot.draw_map(example["map"], ax3, positions=example["positions"],
-                      title=f"map of seed {example['seed']} (at true positions)")
+                      title=f"SOIAM map of seed {example['seed']} (at true positions)")
     else:
         ax3.axis("off")
     fig.tight_layout()
-    fig.savefig(out / "summary.png", dpi=110)
-    written.append(str(out / "summary.png"))
-    return written
+    return fig

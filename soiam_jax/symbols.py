@@ -15,7 +15,7 @@ clusters merge, when a cluster splits, or when the node holding the smallest slo
 stable instead: a node keeps its slot until it is deleted. So a word stores the slots of the
 nodes nearest to the images shown with it, and `place_of` resolves slot -> cluster at query
 time: the word names the majority cluster, now, of its bound nodes that still exist. The
-associative layer keys its associations by slot for the same reason (DESIGN.md).
+associative layer keys its associations by slot for the same reason (docs/design.md).
 
 A freed slot is re-used by the next inserted node (the lowest free slot, step 4), which may
 lie in a different place. Each bound slot therefore also keeps an anchor: the weight its node

@@ -1,4 +1,4 @@
-"""Plain NumPy reference of the SOIAM memory layer (paper Sec. 4.1, DESIGN.md step table).
+"""Plain NumPy reference of the SOIAM memory layer (paper Sec. 4.1, docs/design.md step table).
 
 One input at a time, loops over nodes, no caches and no vectorisation tricks: a reader
 checks it against the paper line by line, and the tests check `soiam_jax.memory` against it.

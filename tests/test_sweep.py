@@ -261,3 +261,28 @@ def test_the_progress_bar_starts_again_once_compiling_is_done(sweep_script, swee
     assert kinds[0] == "open" and events[0][1] == 2 and kinds[-1] == "close"
     assert kinds.index("reset") > max(i for i, e in enumerate(events) if e[0] == "write" and "compil" in e[1].lower())
     assert kinds.index("reset") < kinds.index("update") and kinds.count("update") == 2
+
+
+def test_the_summary_figure_names_the_navigator_and_plots_every_task(tiny_sweep):
+    """From the tiny sweep's results: the legend names the navigator that ran (the tour's
+    repeat navigator), the seed axis has whole-number ticks, and every task has a bar for the
+    navigator and one for the random walk."""
+    from soiam_jax import sweep
+
+    results = json.loads((tiny_sweep / "results.json").read_text())
+    fig = sweep.summary_figure(results["per_seed"], None, results["config"]["nav"]["navigator"], results["per_task"])
+    per_seed, per_task = fig.axes[0], fig.axes[1]
+    assert {t.get_text() for t in per_seed.get_legend().get_texts()} == {"repeat navigator", "random walk"}
+    ticks = [t for t in per_seed.get_xticks() if per_seed.get_xlim()[0] <= t <= per_seed.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks), ticks
+    assert len(per_task.patches) == 2 * len(results["tasks"])
+    assert [t.get_text() for t in per_task.get_xticklabels()] == [e["task"] for e in results["per_task"]]
+
+
+def test_quiet_prints_one_line_where_the_results_went(sweep_script, sweep_cache, tiny_sweep, tmp_path, capsys,
+                                                     monkeypatch):
+    monkeypatch.setenv("SOIAM_JAX_CACHE", str(sweep_cache))
+    out = tmp_path / "run"
+    assert sweep_script.main(TINY + ["--quiet", "--seeds", "2", "--chunk", "1", "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"results: {out / 'results.json'}"), lines

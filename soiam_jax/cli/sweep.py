@@ -52,6 +52,8 @@ def parse(argv):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="any config field as group.field=value, e.g. nav.sigma=3 (soiam_jax.config)")
     p.add_argument("--quick", action="store_true", help="small and fast: 8 seeds, the protocol's quick settings")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar and one line on stdout, where the results went (errors still on stderr)")
     p.add_argument("--print-config", action="store_true",
                    help="print every config field of this run (group.field = value  # help) and exit")
     p.add_argument("--distributed", action="store_true",
@@ -121,12 +123,13 @@ def main(argv=None) -> int:
 
         print(describe(config))
         return 0
-    print(f"sweep: {seeds} {split} seeds of {config.world.scene} ({config.explore.policy} exploration, "
-          f"{config.explore.moves} moves, {config.nav.navigator} navigator), "
-          f"{jax.device_count()} {jax.default_backend()} device(s) -> {out}", flush=True)
+    say = (lambda *a, **k: None) if args.quiet else print
+    say(f"sweep: {seeds} {split} seeds of {config.world.scene} ({config.explore.policy} exploration, "
+        f"{config.explore.moves} moves, {config.nav.navigator} navigator), "
+        f"{jax.device_count()} {jax.default_backend()} device(s) -> {out}", flush=True)
     try:
-        results = sweep.run(config, seeds, out, chunk=chunk, base_seed=base_seed, progress=not args.no_progress,
-                            resume=resume, split=split)
+        results = sweep.run(config, seeds, out, chunk=chunk, base_seed=base_seed,
+                            progress=not (args.no_progress or args.quiet), resume=resume, split=split)
     except KeyboardInterrupt:
         from soiam_jax import checkpoint
 
@@ -136,11 +139,11 @@ def main(argv=None) -> int:
               f"  {command} --resume {out}", file=sys.stderr)
         return 130
     t = results["timing"]
-    print(results["table"])
-    print(f"compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s "
-          f"({seeds / max(t['run_s'], 1e-9):.2f} seeds/s)")
+    say(results["table"])
+    say(f"compile {t['compile_s']:.1f} s, run {t['run_s']:.1f} s "
+        f"({seeds / max(t['run_s'], 1e-9):.2f} seeds/s)")
     print(f"results: {out / 'results.json'}, {out / 'results.csv'}; plots: {', '.join(results['plots']) or 'none'}")
-    print(f"checkpoints: {out / 'checkpoints'} (soiam_jax.checkpoint.load('{out}', seed=0))")
+    say(f"checkpoints: {out / 'checkpoints'} (soiam_jax.checkpoint.load('{out}', seed=0))")
     return 0
 
 

@@ -1,5 +1,5 @@
 """The numbers of the report, from the batched metrics of `experiment.evaluate`: Wilson
-intervals for rates and mean +- 1.96 s.e. over seeds for counts (`soiam_jax.stats`), per task
+intervals for rates and mean +- Student's t s.e. over seeds for counts (`soiam_jax.stats`), per task
 and pooled, outcome counts (`navigate.OUTCOMES`), image-cluster sizes (Sec. 5.3), how far the
 exploration reached and where the start view was recognized (Exp 4, Sec. 5.6)."""
 

@@ -1,6 +1,6 @@
 <!-- e-puck (GCtronic/EPFL) for MuJoCo and MJX: body 74 mm across, 45 mm high, 0.15 kg; wheels of
      radius 20 mm on a 52 mm axle, at most 6.28 rad/s; camera 'eye' 30 mm ahead of the centre,
-     28 mm up, looking forward (+x). Built from shapes MJX handles (DESIGN.md, known traps):
+     28 mm up, looking forward (+x). Built from shapes MJX handles (docs/design.md, known traps):
      the chassis is a 12-sided convex prism mesh (24 vertices), drawn but not colliding; an
      invisible bumper sphere of the chassis' radius collides with walls and blocks only
      (sphere-box contacts are 7x cheaper in MJX than mesh-box ones, measured on the CPU with

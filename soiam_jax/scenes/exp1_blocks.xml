@@ -1,6 +1,6 @@
 <!-- Experiment 1 (paper Sec. 5.3, Fig. 7-8): a walled room, 1.2 m x 1.2 m, with four blocks
      textured with photographs. Places: one per block (place_<photo>), the robot faces the
-     block from 0.2 m. Spawn: the centre of the room. Conventions: DESIGN.md "Scenes". -->
+     block from 0.2 m. Spawn: the centre of the room. Conventions: docs/design.md "Scenes". -->
 <mujoco model="exp1_blocks">
   <include file="epuck.xml"/>
   <asset>
