@@ -365,7 +365,8 @@ def finish(out: pathlib.Path, config, tasks, timing: dict, example: dict | None 
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    results["plots"] = plots(out, rows, example, navigator=config.nav.navigator, per_task=per_task)
+    results["plots"] = plots(out, rows, example, navigator=config.nav.navigator, per_task=per_task,
+                             places=_places(config.world.scene))
     results["table"] = format_summary(summary, len(rows), rows[0]["tasks"])
     if per_task is not None:
         results["table"] += "\n\n" + format_tasks(per_task)
@@ -384,21 +385,33 @@ def _example(out: pathlib.Path, config, seed: int) -> dict | None:
             "positions": _cluster_positions(loaded["state"], loaded["trace"], config.memory.place_unit)}
 
 
+def _places(scene: str) -> dict | None:
+    """word -> (x, y) of the scene's places, for the summary's map (None if it cannot load)."""
+    try:
+        model = env.load_model(scene)
+    except (ValueError, FileNotFoundError):
+        return None
+    return {model.site(i).name[len("place_"):]: env._site_pose(model, i)[:2]
+            for i in range(model.nsite) if model.site(i).name.startswith("place_")}
+
+
 def plots(out: pathlib.Path, rows: list[dict], example: dict | None, navigator: str = "paper",
-          per_task: list[dict] | None = None) -> list[str]:
+          per_task: list[dict] | None = None, places: dict | None = None) -> list[str]:
     """summary.png (if matplotlib): `summary_figure`."""
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         return []
-    fig = summary_figure(rows, example, navigator, per_task)
+    fig = summary_figure(rows, example, navigator, per_task, places)
     fig.savefig(out / "summary.png", dpi=110)
     return [str(out / "summary.png")]
 
 
-def summary_figure(rows: list[dict], example: dict | None, navigator: str = "paper", per_task: list[dict] | None = None):
+def summary_figure(rows: list[dict], example: dict | None, navigator: str = "paper", per_task: list[dict] | None = None,
+                   places: dict | None = None):
     """Success per seed and per task (95 % intervals) of the navigator that ran, against the
-    random walk; image clusters per seed; one seed's learned SOIAM map at true positions."""
+    random walk; image clusters per seed; one seed's learned SOIAM map at true positions,
+    with the arena's places (`places`: word -> (x, y)) marked."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
@@ -410,8 +423,8 @@ def summary_figure(rows: list[dict], example: dict | None, navigator: str = "pap
     label = f"{navigator} navigator"
     ax1.bar(seeds, [r["success_rate"] for r in rows], color="tab:blue", label=label)
     ax1.plot(seeds, [r["baseline_success_rate"] for r in rows], "k.", label="random walk")
-    ax1.set(xlabel="seed", ylabel="success rate", ylim=(0, 1.05), title="success per seed")
-    ax1.legend(fontsize=7, frameon=False, loc="lower left")
+    ax1.set(xlabel="seed", ylabel="success rate", ylim=(0, 1.3), title="success per seed")
+    ax1.legend(fontsize=7, frameon=False, loc="upper center", ncol=2)
     if per_task:
         names = [e["task"] for e in per_task]
         at = np.arange(len(names))
@@ -433,7 +446,13 @@ def summary_figure(rows: list[dict], example: dict | None, navigator: str = "pap
     if example is not None:
         plot.draw_map(example["map"], ax3, positions=example["positions"],
                       title=f"SOIAM map of seed {example['seed']} (at true positions)")
-    else:
+    if places:
+        for word, (x, y) in places.items():
+            ax3.plot(x, y, "*", color="tab:red", markersize=11, zorder=5)
+            ax3.annotate(word, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7, color="tab:red")
+        if example is None:
+            ax3.set(title="the arena's places", aspect="equal")
+    if example is None and not places:
         ax3.axis("off")
     fig.tight_layout()
     return fig

@@ -265,13 +265,16 @@ def test_the_progress_bar_starts_again_once_compiling_is_done(sweep_script, swee
 
 def test_the_summary_figure_names_the_navigator_and_plots_every_task(tiny_sweep):
     """From the tiny sweep's results: the legend names the navigator that ran (the tour's
-    repeat navigator), the seed axis has whole-number ticks, and every task has a bar for the
-    navigator and one for the random walk."""
+    repeat navigator), the seed axis has whole-number ticks, every task has a bar for the
+    navigator and one for the random walk, and the map panel names the arena's places."""
     from soiam_jax import sweep
 
     results = json.loads((tiny_sweep / "results.json").read_text())
-    fig = sweep.summary_figure(results["per_seed"], None, results["config"]["nav"]["navigator"], results["per_task"])
+    places = sweep._places(results["config"]["world"]["scene"])
+    fig = sweep.summary_figure(results["per_seed"], None, results["config"]["nav"]["navigator"], results["per_task"],
+                               places)
     per_seed, per_task = fig.axes[0], fig.axes[1]
+    assert sorted(t.get_text() for t in fig.axes[3].texts) == sorted(places) and len(places) == 4
     assert {t.get_text() for t in per_seed.get_legend().get_texts()} == {"repeat navigator", "random walk"}
     ticks = [t for t in per_seed.get_xticks() if per_seed.get_xlim()[0] <= t <= per_seed.get_xlim()[1]]
     assert ticks and all(float(t).is_integer() for t in ticks), ticks
@@ -286,3 +289,17 @@ def test_quiet_prints_one_line_where_the_results_went(sweep_script, sweep_cache,
     assert sweep_script.main(TINY + ["--quiet", "--seeds", "2", "--chunk", "1", "--out", str(out)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"results: {out / 'results.json'}"), lines
+
+
+def test_a_broken_scene_file_is_named_in_one_line(sweep_script, tmp_path, capsys):
+    """A malformed MJCF and one whose texture file is missing: exit 2 and one line on stderr
+    that names the scene file (and MuJoCo's reason), before anything is compiled."""
+    malformed = tmp_path / "malformed.xml"
+    malformed.write_text("<mujoco><worldbody><geom type='box' size='1 1'</worldbody></mujoco>")
+    textured = tmp_path / "textured.xml"
+    textured.write_text("<mujoco><asset><texture name='t' type='2d' file='no_such_photo.png'/>"
+                        "<material name='m' texture='t'/></asset><worldbody/></mujoco>")
+    for scene, reason in ((malformed, ""), (textured, "no_such_photo.png")):
+        assert sweep_script.main(["--scene", str(scene), "--out", str(tmp_path / "run")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(scene) in err[0] and reason in err[0], err

@@ -116,11 +116,9 @@ def fit_budgets(config: Config, legs: bool = True, nav: bool = True) -> Config:
     fit_legs, fit_nav = legs and config.explore.guide_leg_fit, nav and config.nav.moves_fit
     if not (fit_legs or fit_nav):
         return config
-    import mujoco
-
     from soiam_jax.world import env, policies, routes
 
-    model = mujoco.MjModel.from_xml_path(str(env.scene_path(config.world.scene)))
+    model = env.load_model(config.world.scene)
     names = [model.site(i).name for i in range(model.nsite)]
     places = np.asarray([env._site_pose(model, i) for i, n in enumerate(names) if n.startswith("place_")])
     spawns = [env._site_pose(model, i)[:2] for i, n in enumerate(names) if n.startswith("spawn_")] or [np.zeros(2)]

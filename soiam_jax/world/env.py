@@ -107,10 +107,20 @@ def scene_path(scene: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
+def load_model(scene: str | pathlib.Path) -> mujoco.MjModel:
+    """The MuJoCo model of a scene; ValueError naming the file, in one line, when MuJoCo
+    cannot load it (a parse error, a missing texture or mesh file)."""
+    path = scene_path(scene)
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as error:
+        raise ValueError(f"scene {path}: MuJoCo cannot load it: {' '.join(str(error).split())}") from None
+
+
 def place_names(scene: str | pathlib.Path) -> tuple[str, ...]:
     """The place words of a scene (its `place_<word>` sites, in file order), without
     building the MJX model."""
-    model = mujoco.MjModel.from_xml_path(str(scene_path(scene)))
+    model = load_model(scene)
     names = [model.site(i).name for i in range(model.nsite)]
     return tuple(n[len("place_"):] for n in names if n.startswith("place_"))
 
@@ -121,7 +131,7 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
     file and the problem. `options` are `World` fields, and `texture_filter` for the camera
     (`camera.make_camera`)."""
     path = scene_path(scene)
-    model = mujoco.MjModel.from_xml_path(str(path))
+    model = load_model(path)
     names = [model.site(i).name for i in range(model.nsite)]
     problems = []
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "epuck") < 0:
