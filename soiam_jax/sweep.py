@@ -388,11 +388,9 @@ def _example(out: pathlib.Path, config, seed: int) -> dict | None:
 def _places(scene: str) -> dict | None:
     """word -> (x, y) of the scene's places, for the summary's map (None if it cannot load)."""
     try:
-        model = env.load_model(scene)
+        return {word: pose[:2] for word, pose in env.place_poses(scene).items()}
     except (ValueError, FileNotFoundError):
         return None
-    return {model.site(i).name[len("place_"):]: env._site_pose(model, i)[:2]
-            for i in range(model.nsite) if model.site(i).name.startswith("place_")}
 
 
 def plots(out: pathlib.Path, rows: list[dict], example: dict | None, navigator: str = "paper",

@@ -186,6 +186,8 @@ class RepeatNavigator:
         last, heading, backoff = carry.candidates, carry.heading, carry.backoff
         vm = self.view_map
         n = self.goal.shape[0]
+        needs_spot = self.goal_sweep > 0 or self.arrive_entered or (self.belief is not None and self.belief_arrive_spot)
+        spot = goal_spot(vm, self.goal) if needs_spot else None  # the goal's views at every heading of its spot, once per image
         running = outcome == RUNNING
         size = vm.strips.shape[1]
         seen = viewmap.smooth(views.strip(image, size), self.blur)
@@ -212,7 +214,7 @@ class RepeatNavigator:
         met = tracking  # the expected view was seen (not merely assumed, below)
         blind = jnp.bool_(False)
         if self.goal_sweep > 0:  # at the goal's spot the recorded turns to the goal view are kept to, seen or not
-            blind = lost_track & (goal_spot(vm, self.goal) & ~self.goal)[jnp.maximum(expected, 0)]
+            blind = lost_track & (spot & ~self.goal)[jnp.maximum(expected, 0)]
             tracking, lost_track = tracking | blind, lost_track & ~blind
         if self.approach > 0:  # on the final approach the record is followed, its views seen or not
             unseen = lost_track & carry.approaching
@@ -280,7 +282,6 @@ class RepeatNavigator:
         believed_goal = (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing & (moves > 0)
         entered = carry.entered
         if self.arrive_entered:  # on the goal's spot only by a move from outside it that the plan expected to end there
-            spot = goal_spot(vm, self.goal)
             on_spot = spot[plan.nodes[first_move_of(vm, plan)]] & plan.reachable
             came_in = (expected >= 0) & spot[jnp.maximum(expected, 0)] & (acted_at >= 0) & ~spot[jnp.maximum(acted_at, 0)]
             if self.belief is not None:  # or the belief took the spot when one recorded move before it was expected
@@ -298,7 +299,7 @@ class RepeatNavigator:
         if self.belief is not None:  # arrive only where the belief is sure of the goal; else look around
             # The belief follows headings less surely than places: on the goal's spot, turned by its
             # recorded turns, it spreads over the spot's views while the image shows the goal view.
-            where = goal_spot(vm, self.goal) | zone if self.belief_arrive_spot else zone
+            where = spot | zone if self.belief_arrive_spot else zone
             unsure = jnp.sum(jnp.where(where, posterior, 0.0)) < self.belief_arrive
             at_goal_plan = plan.reachable & (first_move_of(vm, plan) >= plan.num_nodes - 1) & ~homing
             plan = dataclasses.replace(plan, reachable=plan.reachable & ~(at_goal_plan & unsure))

@@ -117,12 +117,17 @@ def load_model(scene: str | pathlib.Path) -> mujoco.MjModel:
         raise ValueError(f"scene {path}: MuJoCo cannot load it: {' '.join(str(error).split())}") from None
 
 
-def place_names(scene: str | pathlib.Path) -> tuple[str, ...]:
-    """The place words of a scene (its `place_<word>` sites, in file order), without
+def place_poses(scene: str | pathlib.Path | mujoco.MjModel) -> dict[str, tuple[float, float, float]]:
+    """word -> (x, y, yaw) of a scene's `place_<word>` sites, in file order, without
     building the MJX model."""
-    model = load_model(scene)
-    names = [model.site(i).name for i in range(model.nsite)]
-    return tuple(n[len("place_"):] for n in names if n.startswith("place_"))
+    model = scene if isinstance(scene, mujoco.MjModel) else load_model(scene)
+    return {model.site(i).name[len("place_"):]: _site_pose(model, i)
+            for i in range(model.nsite) if model.site(i).name.startswith("place_")}
+
+
+def place_names(scene: str | pathlib.Path) -> tuple[str, ...]:
+    """The place words of a scene (its `place_<word>` sites, in file order)."""
+    return tuple(place_poses(scene))
 
 
 def load_world(scene: str | pathlib.Path, **options) -> World:
@@ -144,7 +149,7 @@ def load_world(scene: str | pathlib.Path, **options) -> World:
         problems.append("no <material> (mjx.ray needs one)")
     if problems:
         raise ValueError(f"scene {path}: " + "; ".join(problems))
-    places = {n[len("place_"):]: _site_pose(model, i) for i, n in enumerate(names) if n.startswith("place_")}
+    places = place_poses(model)
     spawns = tuple(_site_pose(model, i) for i, n in enumerate(names) if n.startswith("spawn_"))
     root = int(model.jnt_qposadr[model.joint("epuck_root").id])
     spec = camera.make_camera(model, texture_filter=options.pop("texture_filter", "nearest"))
